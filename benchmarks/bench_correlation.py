@@ -39,8 +39,8 @@ REFERENCE_D2 = {"henon": 1.22, "lorenz": 2.05}
 
 def series(system: str, n: int) -> tuple[np.ndarray, int]:
     """The observable x and its delay (Henon: 1; Lorenz dt = 0.01: chaosmeas' rule)."""
-    from chaosmeas import reference_systems
-    from chaosmeas.delay import estimate_delay
+    from chaosmeas.analysis.delay import estimate_delay
+    from chaosmeas.datasets import reference_systems
 
     if system == "henon":
         return reference_systems.henon(n, seed=1)[:, 0], 1
@@ -51,7 +51,7 @@ def series(system: str, n: int) -> tuple[np.ndarray, int]:
 def radii_for(x: np.ndarray, delay: int, cap: str) -> np.ndarray:
     """chaosmeas' default radii; ``cap="top"`` ends them at a quarter of the diameter,
     above the top of the scaling region of both systems (see the D2 table)."""
-    from chaosmeas.correlation import default_radii
+    from chaosmeas.analysis.correlation import default_radii
 
     radii = default_radii(x, N_RADII, dimension=DIMS[-1], delay=delay, seed=0)
     if cap == "top":
@@ -76,7 +76,7 @@ def _window_counts(vectors: np.ndarray, theiler: int, radii: np.ndarray) -> np.n
 def _tree_counts(x, delay, radii, theiler, method) -> np.ndarray:
     """C_m(r) counts from KD-trees: ordered pairs with d <= r', r' = the float just below
     r (so d <= r' is d < r), minus self pairs and Theiler-window pairs, halved."""
-    from chaosmeas.embedding import delay_embed
+    from chaosmeas.analysis.embedding import delay_embed
 
     n = x.size - (DIMS[-1] - 1) * delay
     below = np.nextafter(radii, 0.0)
@@ -119,7 +119,7 @@ def nolds_measures():
 
 def run_case(system: str, n: int, method: str, cap: str) -> dict:
     """One measurement, in this (child) process."""
-    from chaosmeas.correlation import correlation_sum, default_theiler
+    from chaosmeas.analysis.correlation import correlation_sum, default_theiler
 
     x, delay = series(system, n)
     theiler = default_theiler(delay)
@@ -157,7 +157,7 @@ def run_case(system: str, n: int, method: str, cap: str) -> dict:
         result["exact"] = bool(np.array_equal(counts, reference))
         result["pairs_counted"] = int(counts[0, -1])
     if method == "chaosmeas" and cap == "all":
-        from chaosmeas.dimension import correlation_dimension
+        from chaosmeas.analysis.dimension import correlation_dimension
 
         est = correlation_dimension(cs)
         result["d2"] = est.value

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from chaosmeas.sim.engine import simulate
-from chaosmeas.sim.friction import LawI
-from chaosmeas.sim.models import model_a
+from chaosmeas.sim.models.friction import LawI
+from chaosmeas.sim.models.paper import model_a
 
 
 def main() -> None:

@@ -31,9 +31,9 @@ from chaosmeas.sim.breakaway_map import (
     eq19_validity,
 )
 from chaosmeas.sim.engine import IntegratorOptions
-from chaosmeas.sim.friction import LawI
 from chaosmeas.sim.lyapunov import lyapunov_spectrum
-from chaosmeas.sim.models import model_a
+from chaosmeas.sim.models.friction import LawI
+from chaosmeas.sim.models.paper import model_a
 from chaosmeas.sim.scene import load_scene
 
 RESULTS = Path(__file__).parent / "results"

@@ -25,8 +25,8 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from chaosmeas.sim.engine import IntegratorOptions, simulate
-from chaosmeas.sim.friction import PAPER_LAW_II, friction_force
-from chaosmeas.sim.models import model_a
+from chaosmeas.sim.models.friction import PAPER_LAW_II, friction_force
+from chaosmeas.sim.models.paper import model_a
 from chaosmeas.sim.sweep import bifurcation
 
 ETA = 2.1625
@@ -106,8 +106,8 @@ def fresh_compile_cpu() -> float:
     (a temporary NUMBA_CACHE_DIR), as a fresh CI checkout does once."""
     code = (
         "from chaosmeas.sim.engine import simulate\n"
-        "from chaosmeas.sim.friction import PAPER_LAW_II\n"
-        "from chaosmeas.sim.models import model_a\n"
+        "from chaosmeas.sim.models.friction import PAPER_LAW_II\n"
+        "from chaosmeas.sim.models.paper import model_a\n"
         f"simulate(model_a(1.0, 10.0, 1.0, PAPER_LAW_II, u0=0.5, eta={ETA}), [0.0, 1.0], "
         "10.0, section_phase=0.0)\n"
     )

@@ -1,7 +1,7 @@
 """Comparison methods for the simulator's work-precision diagram (benchmark-only code).
 
 Three ways of integrating model A (Popp & Stelter 1990, eq. 9 with the sign of eqs. 1-2,
-as in :mod:`chaosmeas.sim.models`) that do *not* use the project's engine:
+as in :mod:`chaosmeas.sim.models.paper`) that do *not* use the project's engine:
 
 * :func:`rk4_event_bisection` -- classical fixed-step Runge-Kutta 4, the switching
   function tested at step ends and its root found by bisection on a shortened RK4 step
@@ -35,8 +35,8 @@ import numpy as np
 from numba import njit
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau, solve_ivp
 
-from chaosmeas.sim.friction import LawI
-from chaosmeas.sim.models import StickSlipModel
+from chaosmeas.sim.models.friction import LawI
+from chaosmeas.sim.models.paper import StickSlipModel
 
 SMOOTH_SOLVERS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF, "LSODA": LSODA}
 

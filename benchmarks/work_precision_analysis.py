@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from chaosmeas.analysis import AnalysisConfig, analyse
-from chaosmeas.reference_systems import ar1, henon, lorenz
+from chaosmeas.datasets.reference_systems import ar1, henon, lorenz
 
 RESULTS = Path(__file__).resolve().parent / "results"
 REFERENCE_D2 = {"henon": 1.22, "lorenz": 2.05}

@@ -12,7 +12,7 @@ engine became ~10x faster).
 
 Conventions: non-dimensional time tau = omega0 t (omega2 t for model B), the paper's
 parameters (section 3) unless a table says otherwise, the friction sign of eqs. (1)-(2)
-(see chaosmeas.sim.models). "p" is the smallest number of forcing periods (model A) or
+(see chaosmeas.sim.models.paper). "p" is the smallest number of forcing periods (model A) or
 event-section crossings (model B: stick -> slip of mass 2) after which the section point
 repeats to 1e-6 of the attractor's size.
 """
@@ -32,9 +32,14 @@ from matplotlib.figure import Figure
 
 from chaosmeas.sim.breakaway_map import breakaway_state, exact_map_exponent
 from chaosmeas.sim.engine import IntegratorOptions, simulate
-from chaosmeas.sim.friction import FIG3C_LAW_I, FIG3D_LAW_II, PAPER_LAW_II, friction_coefficient
 from chaosmeas.sim.lyapunov import lyapunov_spectrum
-from chaosmeas.sim.models import StickSlipModel, model_a, model_b, violin_model
+from chaosmeas.sim.models.friction import (
+    FIG3C_LAW_I,
+    FIG3D_LAW_II,
+    PAPER_LAW_II,
+    friction_coefficient,
+)
+from chaosmeas.sim.models.paper import StickSlipModel, model_a, model_b, violin_model
 from chaosmeas.sim.observe import stick_intervals
 from chaosmeas.sim.period import default_period_tolerance, detect_period
 from chaosmeas.sim.scene import load_scene

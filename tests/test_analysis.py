@@ -6,10 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from chaosmeas import reference_systems as rs
 from chaosmeas.analysis import AnalysisConfig, analyse, minimum_samples
+from chaosmeas.analysis.surrogates import phase_randomised
+from chaosmeas.datasets import reference_systems as rs
 from chaosmeas.errors import InputError
-from chaosmeas.surrogates import phase_randomised
 
 pytestmark = pytest.mark.slow
 

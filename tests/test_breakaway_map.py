@@ -17,8 +17,8 @@ from chaosmeas.sim.breakaway_map import (
     eq19_parameters,
 )
 from chaosmeas.sim.engine import IntegratorOptions, simulate
-from chaosmeas.sim.friction import PAPER_LAW_II, LawI
-from chaosmeas.sim.models import model_a
+from chaosmeas.sim.models.friction import PAPER_LAW_II, LawI
+from chaosmeas.sim.models.paper import model_a
 
 TIGHT = IntegratorOptions(rtol=1e-12, atol=1e-14, event_tol=1e-13)
 LAW_I = LawI(mu0=0.4, mu=0.23)  # figure 3c

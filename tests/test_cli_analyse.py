@@ -15,7 +15,7 @@ import pytest
 from scipy.io import wavfile
 
 from chaosmeas.cli import main
-from chaosmeas.reference_systems import henon
+from chaosmeas.datasets.reference_systems import henon
 
 RATE = 1000.0
 # N = 2000 (the "small input") is too short for a stable decision at the default
@@ -124,7 +124,7 @@ def test_internal_error_is_exit_1_with_one_line(files, capsys, monkeypatch):
     def broken(*_args, **_kwargs):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr("chaosmeas.analysis.analyse", broken)
+    monkeypatch.setattr("chaosmeas.analysis.pipeline.analyse", broken)
     code, _, err = run(["analyse-file", str(files["csv"]), "--quiet"], capsys)
     assert code == 1
     assert err.count("\n") == 1 and "internal error" in err and "Traceback" not in err
@@ -250,7 +250,7 @@ def test_bad_input_exits_2_with_one_line(kind, extra, words, tmp_path, henon_x, 
 def test_unreadable_file(tmp_path, henon_x, capsys, monkeypatch):
     path = make_bad("absent_column", tmp_path, henon_x[:500])
     if os.geteuid() == 0:  # root reads everything: emulate the permission check
-        monkeypatch.setattr("chaosmeas.io.os.access", lambda *_: False)
+        monkeypatch.setattr("chaosmeas.io.read.os.access", lambda *_: False)
     else:
         path.chmod(0)
     code, _, err = run(["analyse-file", str(path)], capsys)

@@ -256,8 +256,8 @@ def test_beam_scene_without_measurement_records_the_bare_states(tmp_path, capsys
     computed from them is the smooth modal sum, off the fringe grid."""
     from importlib import resources
 
-    from chaosmeas.sim.continuous import beam_deflection
     from chaosmeas.sim.engine import simulate
+    from chaosmeas.sim.models.continuous import beam_deflection
     from chaosmeas.sim.scene import loads_scene
 
     text = (resources.files("chaosmeas") / "scenes" / "beam_c_regular.toml").read_text()

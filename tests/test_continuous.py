@@ -9,7 +9,8 @@ import pytest
 from scipy.integrate import simpson
 
 from chaosmeas.errors import InputError
-from chaosmeas.sim.continuous import (
+from chaosmeas.sim.engine import contact_reactions, simulate
+from chaosmeas.sim.models.continuous import (
     Plate,
     SteelBeam,
     beam_c,
@@ -19,7 +20,6 @@ from chaosmeas.sim.continuous import (
     plate_d,
     plate_modes,
 )
-from chaosmeas.sim.engine import contact_reactions, simulate
 from chaosmeas.sim.observe import stick_intervals
 
 # ---------------------------------------------------------------------------------------

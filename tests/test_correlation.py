@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from chaosmeas.correlation import (
+from chaosmeas.analysis.correlation import (
     admissible_pairs,
     brute_force_counts,
     correlation_sum,

@@ -4,7 +4,7 @@ minimum (Fraser & Swinney 1986)."""
 import numpy as np
 import pytest
 
-from chaosmeas.delay import (
+from chaosmeas.analysis.delay import (
     acf_first_zero,
     autocorrelation,
     estimate_delay,

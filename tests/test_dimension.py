@@ -5,8 +5,8 @@ tests/test_analysis.py."""
 import numpy as np
 import pytest
 
-from chaosmeas.correlation import CorrelationSum
-from chaosmeas.dimension import ScalingRegion, correlation_dimension, local_slopes
+from chaosmeas.analysis.correlation import CorrelationSum
+from chaosmeas.analysis.dimension import ScalingRegion, correlation_dimension, local_slopes
 
 N_PAIRS = 10**15  # large, so rounding counts to integers leaves the slopes exact to ~1e-6
 

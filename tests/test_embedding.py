@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from chaosmeas.embedding import delay_embed
+from chaosmeas.analysis.embedding import delay_embed
 from chaosmeas.errors import InputError
 
 

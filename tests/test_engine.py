@@ -13,8 +13,8 @@ from chaosmeas.sim.engine import (
     contact_slip_velocity,
     simulate,
 )
-from chaosmeas.sim.friction import PAPER_LAW_II, LawI, friction_derivative
-from chaosmeas.sim.models import model_a, model_b, violin_model
+from chaosmeas.sim.models.friction import PAPER_LAW_II, LawI, friction_derivative
+from chaosmeas.sim.models.paper import model_a, model_b, violin_model
 from chaosmeas.sim.period import detect_period
 
 

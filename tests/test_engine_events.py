@@ -23,8 +23,8 @@ from chaosmeas.sim.engine import (
     contact_slip_velocity,
     kernel_model,
 )
-from chaosmeas.sim.friction import PAPER_LAW_II, LawI
-from chaosmeas.sim.models import model_b, violin_model
+from chaosmeas.sim.models.friction import PAPER_LAW_II, LawI
+from chaosmeas.sim.models.paper import model_b, violin_model
 
 TOL_THETA = 1e-12
 

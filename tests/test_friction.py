@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from chaosmeas.errors import SceneError
-from chaosmeas.sim.friction import (
+from chaosmeas.sim.models.friction import (
     PAPER_LAW_II,
     LawI,
     LawII,

@@ -9,11 +9,11 @@ import json
 import numpy as np
 import pytest
 
-from chaosmeas import reference_systems as rs
 from chaosmeas.analysis import analyse, minimum_samples
-from chaosmeas.correlation import correlation_sum
-from chaosmeas.delay import estimate_delay
-from chaosmeas.dimension import correlation_dimension, local_slopes
+from chaosmeas.analysis.correlation import correlation_sum
+from chaosmeas.analysis.delay import estimate_delay
+from chaosmeas.analysis.dimension import correlation_dimension, local_slopes
+from chaosmeas.datasets import reference_systems as rs
 from chaosmeas.io import read_series
 
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")

@@ -22,8 +22,8 @@ from chaosmeas.sim.engine import (
     contact_slip_velocity,
     simulate,
 )
-from chaosmeas.sim.friction import FIG3D_LAW_II, PAPER_LAW_II, LawI, LawII
-from chaosmeas.sim.models import model_a, model_b, violin_model
+from chaosmeas.sim.models.friction import FIG3D_LAW_II, PAPER_LAW_II, LawI, LawII
+from chaosmeas.sim.models.paper import model_a, model_b, violin_model
 from chaosmeas.sim.scene import loads_scene
 
 

@@ -258,7 +258,7 @@ def test_refuses_unreadable_file(tmp_path, signal, monkeypatch):
     t, z = signal
     path = write(tmp_path, "locked.csv", "t,z\n" + rows(t, z))
     if os.geteuid() == 0:  # root reads everything: emulate the permission check
-        monkeypatch.setattr("chaosmeas.io.os.access", lambda *_: False)
+        monkeypatch.setattr("chaosmeas.io.read.os.access", lambda *_: False)
     else:
         path.chmod(0)
     refuse(path, ["permission", "chmod"])

@@ -10,8 +10,9 @@ import json
 import numpy as np
 import pytest
 
-from chaosmeas import lyapunov, reference_systems
-from chaosmeas.embedding import delay_embed
+from chaosmeas.analysis import lyapunov
+from chaosmeas.analysis.embedding import delay_embed
+from chaosmeas.datasets import reference_systems
 from chaosmeas.errors import InputError
 
 LORENZ_LAMBDA = 0.906

@@ -91,7 +91,7 @@ def test_unknown_preset_is_refused_with_the_choices():
 
 
 def _henon_csv(tmp_path, n):
-    from chaosmeas.reference_systems import henon
+    from chaosmeas.datasets.reference_systems import henon
 
     path = tmp_path / "henon.csv"
     np.savetxt(path, henon(n, seed=1)[:, 0], header="x", comments="")
@@ -99,7 +99,7 @@ def _henon_csv(tmp_path, n):
 
 
 def test_analyse_file_preset_reaches_analyse(tmp_path, monkeypatch):
-    import chaosmeas.analysis as pipeline
+    import chaosmeas.analysis.pipeline as pipeline
 
     seen = {}
 

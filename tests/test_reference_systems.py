@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from chaosmeas import reference_systems as rs
+from chaosmeas.datasets import reference_systems as rs
 from chaosmeas.errors import InputError
 
 

@@ -1,4 +1,4 @@
-"""chaosmeas.report: the evidence panels show what the analysis used, the HTML carries
+"""chaosmeas.analysis.report: the evidence panels show what the analysis used, the HTML carries
 verdict, reasons and warnings, and nothing half-written is ever left in place."""
 
 from __future__ import annotations
@@ -10,13 +10,12 @@ import re
 
 import numpy as np
 import pytest
-from chaosmeas.analysis import AnalysisConfig, analyse
 
-from chaosmeas import report
+from chaosmeas.analysis import AnalysisConfig, analyse, report
+from chaosmeas.analysis.report import PANELS, format_summary, summary_dict, write_json, write_report
+from chaosmeas.datasets.reference_systems import henon
 from chaosmeas.errors import InputError
 from chaosmeas.io import read_series
-from chaosmeas.reference_systems import henon
-from chaosmeas.report import PANELS, format_summary, summary_dict, write_json, write_report
 
 RATE = 1000.0
 

@@ -20,8 +20,8 @@ pytest.importorskip("distributed")
 pytest.importorskip("pyarrow")
 
 from chaosmeas.cli import main
+from chaosmeas.datasets.reference_systems import henon
 from chaosmeas.errors import InputError
-from chaosmeas.reference_systems import henon
 from chaosmeas.scale import dask_client
 from chaosmeas.scale.maps import (
     MapSettings,

@@ -467,7 +467,7 @@ def test_plate_deflection_follows_cos_n_theta():
     model = scene.build_model()
     base = scene.observable(model)
     turned = loads_scene(text.replace("theta_m = 0.0", f"theta_m = {math.pi!r}")).observable(model)
-    from chaosmeas.sim.continuous import Plate, plate_modes
+    from chaosmeas.sim.models.continuous import Plate, plate_modes
 
     modes = plate_modes(Plate())[:4]
     for i, mode in enumerate(modes):

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 
 from chaosmeas.errors import SceneError
-from chaosmeas.sim.friction import PAPER_LAW_II
-from chaosmeas.sim.models import model_a, model_b, replace_parameter
+from chaosmeas.sim.models.friction import PAPER_LAW_II
+from chaosmeas.sim.models.paper import model_a, model_b, replace_parameter
 from chaosmeas.sim.scene import load_scene, loads_scene
 
 VIOLIN_I = """

@@ -11,9 +11,9 @@ import pytest
 
 from chaosmeas.sim.breakaway_map import breakaway_state, exact_map_exponent
 from chaosmeas.sim.engine import IntegratorOptions, contact_reactions, simulate
-from chaosmeas.sim.friction import PAPER_LAW_II, LawI
 from chaosmeas.sim.lyapunov import lyapunov_spectrum
-from chaosmeas.sim.models import model_a, model_b
+from chaosmeas.sim.models.friction import PAPER_LAW_II, LawI
+from chaosmeas.sim.models.paper import model_a, model_b
 from chaosmeas.sim.variational import jacobian, saltation_matrix, vector_field
 
 TIGHT = IntegratorOptions(rtol=1e-12, atol=1e-14, event_tol=1e-13)

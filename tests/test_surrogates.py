@@ -4,8 +4,8 @@ rejects it for deterministic chaos but only at the nominal rate for linear noise
 import numpy as np
 import pytest
 
-from chaosmeas import reference_systems as rs
-from chaosmeas import surrogates as su
+from chaosmeas.analysis import surrogates as su
+from chaosmeas.datasets import reference_systems as rs
 from chaosmeas.errors import InputError
 
 

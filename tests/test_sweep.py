@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from chaosmeas.sim.engine import simulate
-from chaosmeas.sim.friction import PAPER_LAW_II
-from chaosmeas.sim.models import model_a, model_b
+from chaosmeas.sim.models.friction import PAPER_LAW_II
+from chaosmeas.sim.models.paper import model_a, model_b
 from chaosmeas.sim.period import detect_period
 from chaosmeas.sim.sweep import bifurcation, section_points
 

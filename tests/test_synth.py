@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from chaosmeas import synth
+from chaosmeas.datasets import synth
 from chaosmeas.io import read_series
 
 DATA = Path(__file__).resolve().parents[1] / "data_synthetic"

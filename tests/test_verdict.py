@@ -4,11 +4,11 @@ evidence on signals whose spectra are known."""
 import numpy as np
 import pytest
 
-from chaosmeas import reference_systems as rs
-from chaosmeas.dimension import DimensionEstimate
-from chaosmeas.spectrum import Spectrum, power_spectrum
-from chaosmeas.surrogates import SurrogateTest
-from chaosmeas.verdict import Verdict, decide, needs_surrogates
+from chaosmeas.analysis.dimension import DimensionEstimate
+from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
+from chaosmeas.analysis.surrogates import SurrogateTest
+from chaosmeas.analysis.verdict import Verdict, decide, needs_surrogates
+from chaosmeas.datasets import reference_systems as rs
 
 M = np.arange(1, 11)
 

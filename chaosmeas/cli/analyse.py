@@ -1,7 +1,7 @@
 """``chaosmeas analyse-file FILE``: from a vibrometer export to a verdict with its evidence.
 
 A thin shell: :func:`chaosmeas.io.read_series` -> :func:`chaosmeas.analysis.analyse` ->
-:mod:`chaosmeas.report`. Exit codes: 0 analysed, 2 unusable input (one line on stderr,
+:mod:`chaosmeas.analysis.report`. Exit codes: 0 analysed, 2 unusable input (one line on stderr,
 raised as InputError and printed by :mod:`chaosmeas.cli`), 1 internal error.
 """
 
@@ -94,8 +94,8 @@ def _run(args: argparse.Namespace) -> int:
         max_samples=args.max_samples or _preset_max_samples(args) or DEFAULT_MAX_SAMPLES,
     )
     # imported after the file is read: bad input is refused before numba/matplotlib load
-    from chaosmeas import analysis as pipeline
-    from chaosmeas.report import format_summary, summary_dict, write_json, write_report
+    from chaosmeas.analysis import pipeline
+    from chaosmeas.analysis.report import format_summary, summary_dict, write_json, write_report
 
     config = pipeline.AnalysisConfig(
         max_dim=args.max_dim,

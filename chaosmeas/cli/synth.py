@@ -1,6 +1,6 @@
 """``chaosmeas synth``: write the labelled synthetic data set (issue 4).
 
-A thin shell over :func:`chaosmeas.synth.build_set`: series files and ``manifest.csv``.
+A thin shell over :func:`chaosmeas.datasets.synth.build_set`: series files and ``manifest.csv``.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from chaosmeas.synth import build_set, generators
+    from chaosmeas.datasets.synth import build_set, generators
 
     if args.only:
         unknown = sorted(set(args.only) - set(generators()))

@@ -2,7 +2,7 @@
 
 Each file is one Dask task running exactly what ``chaosmeas analyse-file`` runs
 (:func:`chaosmeas.io.read_series` -> :func:`chaosmeas.analysis.analyse` ->
-:func:`chaosmeas.report.summary_dict`, section 5 and figure 15 of Popp & Stelter 1990) and
+:func:`chaosmeas.analysis.report.summary_dict`, section 5 and figure 15 of Popp & Stelter 1990) and
 returning the JSON contract flattened into one table row (:data:`COLUMNS`). A file that
 cannot be read or analysed (an InputError: too short, not a recording) or that trips a bug
 becomes a row with ``error`` and ``error_type`` set and the analysis fields null; a worker
@@ -85,7 +85,7 @@ class BatchSettings:
 
 
 def flatten_summary(summary: dict) -> dict:
-    """The JSON contract (:func:`chaosmeas.report.summary_dict`) as one flat row."""
+    """The JSON contract (:func:`chaosmeas.analysis.report.summary_dict`) as one flat row."""
     d2 = summary.get("correlation_dimension") or {}
     delay = summary.get("delay") or {}
     surrogates = summary.get("surrogates") or {}
@@ -129,10 +129,10 @@ def analyse_one(path: str, settings: BatchSettings, report_dir: str | None = Non
     start = time.perf_counter()
     row = _empty_row(str(path))
     try:
-        from chaosmeas import analysis as pipeline
+        from chaosmeas.analysis import pipeline
+        from chaosmeas.analysis.report import summary_dict, write_report
         from chaosmeas.io import DEFAULT_MAX_SAMPLES, read_series
         from chaosmeas.presets import ANALYSIS_PRESETS, analysis_config
-        from chaosmeas.report import summary_dict, write_report
 
         preset = ANALYSIS_PRESETS[settings.preset] if settings.preset else None
         series = read_series(

@@ -29,8 +29,8 @@ from numba import njit
 
 from chaosmeas.errors import InputError, SimulationError
 from chaosmeas.sim.engine import IntegratorOptions, simulate
-from chaosmeas.sim.friction import LawI
-from chaosmeas.sim.models import StickSlipModel
+from chaosmeas.sim.models.friction import LawI
+from chaosmeas.sim.models.paper import StickSlipModel
 
 # the next breakaway is searched after this many model-time units (the one at the start
 # itself may be logged as an immediate release)

@@ -47,8 +47,8 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError, SimulationError
-from chaosmeas.sim.friction import _mu_slip
-from chaosmeas.sim.models import StickSlipModel
+from chaosmeas.sim.models.friction import _mu_slip
+from chaosmeas.sim.models.paper import StickSlipModel
 from chaosmeas.sim.observe import (
     C_DETAIL,
     C_EVENTS,

@@ -33,7 +33,7 @@ from numba import njit
 
 from chaosmeas.errors import InputError
 from chaosmeas.sim.engine import IntegratorOptions, kernel_model, simulate
-from chaosmeas.sim.models import StickSlipModel
+from chaosmeas.sim.models.paper import StickSlipModel
 from chaosmeas.sim.variational import (
     _field,
     _jacobian,

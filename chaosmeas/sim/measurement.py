@@ -49,7 +49,7 @@ class Observable:
     """A quantity computed from the state samples: ``evaluate(y)`` maps states of shape
     (N, n_state) to N values in ``unit`` ("m" for a displacement; "" for state units).
 
-    Models offer their own (the beam's deflection at x_m: :mod:`chaosmeas.sim.continuous`);
+    Models offer their own (the beam's deflection at x_m: :mod:`chaosmeas.sim.models.continuous`);
     a plain state variable is :func:`state_variable`.
     """
 

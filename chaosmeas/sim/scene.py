@@ -51,7 +51,7 @@ from chaosmeas.errors import InputError, SceneError
 from chaosmeas.sim.measurement import EFFECTS, MeasurementChain
 
 MODELS = ("violin", "A", "B", "beam_C", "plate_D")
-# modal surrogates of the paper's continuous systems (chaosmeas.sim.continuous): geometry at
+# modal surrogates of the paper's continuous systems (chaosmeas.sim.models.continuous): geometry at
 # the documented defaults, belt load F_N (N) and speed v0 (m/s) set by the scene
 STRUCTURE_MODES = {"beam_C": 3, "plate_D": 4}
 FRICTION_LAWS = ("I", "II")
@@ -174,7 +174,7 @@ _MEASUREMENT = {"quantity": _Key("observed state variable or observable of the m
 
 def _observables(model: str) -> dict[str, dict[str, str]]:
     """The observables (other than states) a model offers, with their position keys."""
-    from chaosmeas.sim.continuous import OBSERVABLES
+    from chaosmeas.sim.models.continuous import OBSERVABLES
 
     return OBSERVABLES.get(model, {})
 
@@ -290,7 +290,7 @@ class Scene:
     # ---- building the physics --------------------------------------------------------
     def build_friction(self):
         """The friction characteristic of figure 3 named by ``[friction]``."""
-        from chaosmeas.sim import friction
+        from chaosmeas.sim.models import friction
 
         f = self.tables["friction"]
         if f["law"] == "I":
@@ -298,14 +298,14 @@ class Scene:
         return friction.LawII(mu0=f["mu0"], mu1=f["mu1"], lam=f["lambda"], alpha=f["alpha"])
 
     def build_model(self):
-        """The :class:`~chaosmeas.sim.models.StickSlipModel` this scene describes."""
-        from chaosmeas.sim import models
+        """The :class:`~chaosmeas.sim.models.paper.StickSlipModel` this scene describes."""
+        from chaosmeas.sim.models import paper as models
 
         p = self.tables["parameters"]
         law = self.build_friction()
         damping_ratio = self.tables.get("damping", {}).get("ratio")
         if self.model_name in STRUCTURE_MODES:
-            from chaosmeas.sim import continuous
+            from chaosmeas.sim.models import continuous
 
             build = continuous.beam_c if self.model_name == "beam_C" else continuous.plate_d
             return build(p["FN"], p["v0"], friction=law)
@@ -348,7 +348,7 @@ class Scene:
         chain = self.measurement
         if chain.quantity in model.state_names:
             return state_variable(model.state_names, chain.quantity)
-        from chaosmeas.sim.continuous import observable
+        from chaosmeas.sim.models.continuous import observable
 
         return observable(model, chain.quantity, chain.position)
 

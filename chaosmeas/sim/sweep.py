@@ -22,7 +22,7 @@ import numpy as np
 
 from chaosmeas.errors import InputError
 from chaosmeas.sim.engine import IntegratorOptions, simulate
-from chaosmeas.sim.models import StickSlipModel, replace_parameter
+from chaosmeas.sim.models.paper import StickSlipModel, replace_parameter
 from chaosmeas.sim.period import detect_period
 
 
@@ -112,7 +112,7 @@ def bifurcation(
     """Sweep ``param_name`` over ``values`` (figure 8: eta for model A; figure 11: D for B).
 
     ``model`` is either a paper model (rebuilt per value by
-    :func:`~chaosmeas.sim.models.replace_parameter`) or a factory value -> model.
+    :func:`~chaosmeas.sim.models.paper.replace_parameter`) or a factory value -> model.
     Every value starts from the same y0.
     """
     values = np.asarray(values, dtype=np.float64).ravel()

@@ -2,7 +2,7 @@
 
 Between transitions the motion is smooth and a perturbation dy obeys dy' = J dy, with J
 the Jacobian of the current mode combination's vector field. For the linear structures
-of :mod:`chaosmeas.sim.models`,
+of :mod:`chaosmeas.sim.models.paper`,
 
     q' = p,    p' = Pi_S M^-1 f_free(t, q, p),    Pi_S = I - M^-1 G_S^T A_S G_S,
 
@@ -43,8 +43,8 @@ from chaosmeas.sim.engine import (
     _stuck_mask,
     kernel_model,
 )
-from chaosmeas.sim.friction import _dmu_slip
-from chaosmeas.sim.models import StickSlipModel
+from chaosmeas.sim.models.friction import _dmu_slip
+from chaosmeas.sim.models.paper import StickSlipModel
 
 
 @njit(cache=True)

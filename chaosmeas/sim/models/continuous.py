@@ -7,7 +7,7 @@ dimensions, so the defaults below are plausible laboratory values (stated with u
 
 Both structures are truncated to their first n modes with mass-normalised shapes phi_i,
 so that in modal coordinates q_i (units kg^1/2 m) the equations are those of
-:class:`~chaosmeas.sim.models.StickSlipModel` with
+:class:`~chaosmeas.sim.models.paper.StickSlipModel` with
 
     M = I,  K = diag(omega_i^2),  C = diag(2 zeta_i omega_i),  G = [phi_1(x_c) ... phi_n(x_c)],
 
@@ -37,9 +37,9 @@ import numpy as np
 from scipy import optimize, special
 
 from chaosmeas.errors import InputError
-from chaosmeas.sim.friction import PAPER_LAW_II, FrictionLaw
 from chaosmeas.sim.measurement import Observable
-from chaosmeas.sim.models import StickSlipModel
+from chaosmeas.sim.models.friction import PAPER_LAW_II, FrictionLaw
+from chaosmeas.sim.models.paper import StickSlipModel
 
 __all__ = [
     "BEAM_BETA_L",

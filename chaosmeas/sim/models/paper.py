@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from chaosmeas.errors import SceneError
-from chaosmeas.sim.friction import FrictionLaw, LawI, LawII, friction_force
+from chaosmeas.sim.models.friction import FrictionLaw, LawI, LawII, friction_force
 
 MAX_CONTACTS = 8
 

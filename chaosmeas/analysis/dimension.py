@@ -1,6 +1,6 @@
 """Correlation dimension D2 from correlation sums: local slopes, scaling region, estimate.
 
-Interpretation only: a :class:`~chaosmeas.correlation.CorrelationSum` comes in, a
+Interpretation only: a :class:`~chaosmeas.analysis.correlation.CorrelationSum` comes in, a
 :class:`DimensionEstimate` goes out. Following Grassberger & Procaccia (1983) and section 5
 of Popp & Stelter (1990), C_m(r) ~ r^nu for an attractor, and the correlation exponent nu
 tends to the correlation dimension D2 as m grows; for noise C_m(r) ~ r^m, so the slope
@@ -19,7 +19,7 @@ window 2T, m = 1..10): Hénon x, N = 10^4, five initial conditions: D2 = 1.21-1.
 (literature 2.05); with 5 % observational noise 2.17 on a region above the noise; with
 10 % noise the region shrinks to a factor 3 in r (4.2 .. 12.6): D2 is then poorly
 constrained (a warning below a factor 4, issue 3), while the evidence for an attractor
-is left to the plateau and the surrogate test (:mod:`chaosmeas.verdict`).
+is left to the plateau and the surrogate test (:mod:`chaosmeas.analysis.verdict`).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chaosmeas.correlation import CorrelationSum
+from chaosmeas.analysis.correlation import CorrelationSum
 from chaosmeas.errors import InputError
 
 __all__ = ["DimensionEstimate", "ScalingRegion", "correlation_dimension", "local_slopes"]

@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from chaosmeas.embedding import check_embedding_parameters, delay_embed
+from chaosmeas.analysis.embedding import check_embedding_parameters, delay_embed
 from chaosmeas.errors import InputError
 
 # Reference points are cut into this many consecutive blocks of time; the spread of the

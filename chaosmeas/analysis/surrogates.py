@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from chaosmeas.embedding import delay_embed
+from chaosmeas.analysis.embedding import delay_embed
 from chaosmeas.errors import InputError
 
 __all__ = [

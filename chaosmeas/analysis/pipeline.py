@@ -14,14 +14,19 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from chaosmeas.correlation import CorrelationSum, correlation_sum, default_radii, default_theiler
-from chaosmeas.delay import DelayEstimate, estimate_delay
-from chaosmeas.dimension import DimensionEstimate, ScalingRegion, correlation_dimension
+from chaosmeas.analysis.correlation import (
+    CorrelationSum,
+    correlation_sum,
+    default_radii,
+    default_theiler,
+)
+from chaosmeas.analysis.delay import DelayEstimate, estimate_delay
+from chaosmeas.analysis.dimension import DimensionEstimate, ScalingRegion, correlation_dimension
+from chaosmeas.analysis.lyapunov import LyapunovEstimate, largest_lyapunov
+from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
+from chaosmeas.analysis.surrogates import SurrogateTest, surrogate_test
+from chaosmeas.analysis.verdict import Verdict, VerdictRules, decide, needs_surrogates
 from chaosmeas.errors import InputError
-from chaosmeas.lyapunov import LyapunovEstimate, largest_lyapunov
-from chaosmeas.spectrum import Spectrum, power_spectrum
-from chaosmeas.surrogates import SurrogateTest, surrogate_test
-from chaosmeas.verdict import Verdict, VerdictRules, decide, needs_surrogates
 
 __all__ = ["Analysis", "AnalysisConfig", "analyse", "minimum_samples"]
 
@@ -43,7 +48,7 @@ class AnalysisConfig:
     ``region.max_correlation`` (the top of any admissible scaling region) and estimated
     from ``n_reference`` reference points above it; ``n_reference=None`` counts all pairs
     at all radii. ``surrogates``: "auto" runs the test only when it can change the verdict
-    (:func:`chaosmeas.verdict.needs_surrogates`: no line spectrum, and a plateau that could
+    (:func:`chaosmeas.analysis.verdict.needs_surrogates`: no line spectrum, and a plateau that could
     be chaos or slopes still growing that could be linear noise), "always" or "never".
     The surrogate test uses at most ``surrogate_max_samples`` samples (the first ones) to
     bound its cost, the correlation sums at most ``max_correlation_samples``.

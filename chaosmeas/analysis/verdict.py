@@ -40,9 +40,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from chaosmeas.dimension import DimensionEstimate
-from chaosmeas.spectrum import Spectrum
-from chaosmeas.surrogates import SurrogateTest
+from chaosmeas.analysis.dimension import DimensionEstimate
+from chaosmeas.analysis.spectrum import Spectrum
+from chaosmeas.analysis.surrogates import SurrogateTest
 
 __all__ = ["LABELS", "Verdict", "VerdictRules", "decide", "needs_surrogates"]
 

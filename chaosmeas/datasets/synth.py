@@ -6,7 +6,7 @@ shipped, so the set holds faithful surrogates with labels in {regular, chaotic, 
 * the stick-slip models A (eq. 9) and B (eq. 11) at mode-locked, quasi-periodic and
   (only where the largest Lyapunov exponent is positive) chaotic settings;
 * the modal surrogates of beam C (the two settings of figure 15) and plate D
-  (:mod:`chaosmeas.sim.continuous`), "measured like an interferometer" by the chain their
+  (:mod:`chaosmeas.sim.models.continuous`), "measured like an interferometer" by the chain their
   scenes name in ``[measurement]``: deflection at x_m, slow drift, anti-alias low-pass,
   sampling at fs, white sensor noise (here at the file's noise level), HeNe fringe
   quantisation (632.8 nm / 8); exported as a vibrometer CSV and, for some, as WAV;
@@ -44,11 +44,10 @@ from pathlib import Path
 
 import numpy as np
 
-from chaosmeas import reference_systems as refs
-from chaosmeas import surrogates
+from chaosmeas.analysis import surrogates
+from chaosmeas.datasets import reference_systems as refs
 from chaosmeas.errors import InputError
 from chaosmeas.sim.engine import IntegratorOptions, simulate
-from chaosmeas.sim.friction import LawII
 from chaosmeas.sim.measurement import (
     Drift,
     LowPass,
@@ -58,7 +57,8 @@ from chaosmeas.sim.measurement import (
     Sampling,
     WhiteNoise,
 )
-from chaosmeas.sim.models import StickSlipModel, model_a, model_b
+from chaosmeas.sim.models.friction import LawII
+from chaosmeas.sim.models.paper import StickSlipModel, model_a, model_b
 from chaosmeas.sim.period import detect_period
 
 LABELS = ("regular", "chaotic", "noise")

@@ -139,7 +139,7 @@ def write_report(
                 figure = _PANEL_FUNCTIONS[name](analysis, series)
                 images.append((name, caption, _save_figure(figure, staging / name)))
         (staging / "report.html").write_text(_html(summary, images), encoding="utf-8")
-        (staging / _MARKER).write_text("written by chaosmeas.report\n", encoding="utf-8")
+        (staging / _MARKER).write_text("written by chaosmeas.analysis.report\n", encoding="utf-8")
         _swap_into_place(staging, out_dir)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)

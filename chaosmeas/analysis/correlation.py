@@ -35,7 +35,7 @@ import numpy as np
 from numba import njit, prange, types
 from numba.extending import intrinsic
 
-from chaosmeas.embedding import check_embedding_parameters, delay_embed
+from chaosmeas.analysis.embedding import check_embedding_parameters, delay_embed
 from chaosmeas.errors import InputError
 
 NORMS = ("max", "euclidean")
