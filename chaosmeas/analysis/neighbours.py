@@ -1,0 +1,119 @@
+"""Nearest neighbours of delay vectors outside a Theiler window: the one search every
+estimator shares (Lyapunov divergence, prediction error, false nearest neighbours, noise
+reduction, ...).
+
+A k-d tree (scipy's ``cKDTree``) knows nothing of time. On a densely sampled flow a
+vector's nearest neighbours are its own temporal neighbours, which carry no information
+about the attractor's geometry (Theiler, Phys. Rev. A 34, 2427 (1986)); so neighbours
+``j`` of vector ``i`` with ``|i - j| <= theiler`` are excluded. The search asks the tree
+for a few more neighbours than wanted and doubles that number only for the vectors whose
+candidates all fell inside the window, so a large Theiler window costs only where it
+bites (Kantz & Schreiber, *Nonlinear Time Series Analysis*, appendix on neighbour search).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from chaosmeas.errors import InputError
+
+__all__ = ["Neighbours", "minkowski_p", "nearest_neighbours", "neighbour_tree"]
+
+
+@dataclass(frozen=True)
+class Neighbours:
+    """Result of :func:`nearest_neighbours` for ``Q`` query vectors.
+
+    ``indices`` (Q, k): row indices into the searched points, sorted by distance, ``-1``
+    where fewer than k admissible neighbours exist (within ``radius`` when one was given);
+    ``distances`` (Q, k): the matching distances, ``inf`` where ``indices`` is -1;
+    ``queries`` (Q,): the query indices into the points.
+    """
+
+    queries: np.ndarray
+    indices: np.ndarray
+    distances: np.ndarray
+
+    @property
+    def found(self) -> np.ndarray:
+        """Number of admissible neighbours found for each query, shape (Q,)."""
+        return np.sum(self.indices >= 0, axis=1)
+
+
+def minkowski_p(norm: str) -> float:
+    """The Minkowski exponent of a norm name: ``"max"`` -> inf, ``"euclidean"`` -> 2."""
+    if norm == "max":
+        return np.inf
+    if norm == "euclidean":
+        return 2.0
+    raise InputError(f"norm must be 'max' or 'euclidean', got {norm!r}")
+
+
+def neighbour_tree(points: np.ndarray) -> cKDTree:
+    """A k-d tree over the rows of ``points`` (n, m), to be reused across searches."""
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[0] < 2:
+        raise InputError(f"a neighbour search needs at least 2 vectors, got shape {points.shape}")
+    return cKDTree(points)
+
+
+def nearest_neighbours(
+    points: np.ndarray,
+    k: int = 1,
+    *,
+    theiler: int = 0,
+    queries: np.ndarray | None = None,
+    radius: float | None = None,
+    norm: str = "max",
+    tree: cKDTree | None = None,
+) -> Neighbours:
+    """The ``k`` nearest neighbours of each query vector among the rows of ``points``,
+    excluding the vector itself and every row ``j`` with ``|i - j| <= theiler``.
+
+    ``queries``: indices of the query rows (default: every row). ``radius``: only
+    neighbours at distance <= radius count (a fixed-size neighbourhood, Kantz 1994).
+    ``norm``: "max" (the default of the correlation sums) or "euclidean". ``tree``: a tree
+    from :func:`neighbour_tree` over the same ``points`` to avoid building it again.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    n = points.shape[0]
+    k = int(k)
+    theiler = int(theiler)
+    if k < 1:
+        raise InputError(f"the number of neighbours must be >= 1, got {k}")
+    if theiler < 0:
+        raise InputError(f"the Theiler window must be >= 0, got {theiler}")
+    p = minkowski_p(norm)
+    tree = neighbour_tree(points) if tree is None else tree
+    queries = np.arange(n) if queries is None else np.asarray(queries, dtype=np.int64)
+    bound = np.inf if radius is None else float(radius) * (1 + 1e-12)
+    indices = np.full((queries.size, k), -1, dtype=np.int64)
+    distances = np.full((queries.size, k), np.inf)
+    # at most 2 * theiler + 1 candidates (the query and its window) can be inadmissible
+    k_max = min(k + 2 * theiler + 1, n)
+    todo = np.arange(queries.size)
+    k_query = min(k + 1 + min(theiler, 15), k_max)
+    while todo.size:
+        dist, idx = tree.query(points[queries[todo]], k=k_query, p=p, distance_upper_bound=bound)
+        dist = dist.reshape(todo.size, k_query)
+        idx = idx.reshape(todo.size, k_query)
+        valid = (idx < n) & (np.abs(idx - queries[todo, None]) > theiler)
+        n_valid = valid.sum(axis=1)
+        # a row is finished when it has k admissible neighbours, when the tree ran out of
+        # points within the radius (a missing entry, idx == n), or when no larger query
+        # could add any
+        exhausted = np.any(idx >= n, axis=1) | (k_query >= k_max)
+        done = (n_valid >= k) | exhausted
+        rows = todo[done]
+        if rows.size:
+            keep = valid[done] & (np.cumsum(valid[done], axis=1) <= k)
+            col = np.cumsum(keep, axis=1) - 1
+            r, c = np.nonzero(keep)
+            indices[rows[r], col[r, c]] = idx[done][r, c]
+            distances[rows[r], col[r, c]] = dist[done][r, c]
+        todo = todo[~done]
+        k_query = min(2 * k_query, k_max)
+    return Neighbours(queries, indices, distances)
