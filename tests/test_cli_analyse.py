@@ -226,7 +226,6 @@ BAD_INPUTS = [
     ("decreasing_time", [], ["decreasing", "sort"]),
     ("irregular", [], ["irregular", "--resample"]),
     ("conflicting_rates", [], ["conflicting", "1000", "2000"]),
-    ("stereo", [], ["2 channels", "--channel"]),
     ("truncated_header", [], ["truncated or corrupt"]),
     ("zero_length", [], ["zero-length"]),
     ("wav_constant_24bit", [], ["all zero"]),

@@ -212,8 +212,11 @@ def test_wav_channels(tmp_path, signal):
     _, z = signal
     path = tmp_path / "stereo.wav"
     wavfile.write(path, 8000, np.c_[0.5 * z, -0.25 * z].astype(np.float32))
-    with pytest.raises(InputError, match=r"2 channels .*--channel"):
-        read_series(path)
+    # several channels: the first is read, and a warning names them all (issue 17)
+    first = read_series(path)
+    np.testing.assert_allclose(first.values, 0.5 * z, atol=1e-7)
+    assert any("2 channels" in w and "--channel" in w for w in first.warnings)
+    assert first.metadata["signals"] == ["0", "1"]
     np.testing.assert_allclose(read_series(path, channel=1).values, -0.25 * z, atol=1e-7)
     np.testing.assert_allclose(read_series(path, channel="left").values, 0.5 * z, atol=1e-7)
     with pytest.raises(InputError, match="no channel"):
