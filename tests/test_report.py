@@ -4,14 +4,19 @@ verdict, reasons and warnings, and nothing half-written is ever left in place.""
 from __future__ import annotations
 
 import base64
+import collections
+import dataclasses
 import json
 import math
 import re
+import types
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from chaosmeas.analysis import AnalysisConfig, analyse, report
+from chaosmeas.analysis import AnalysisConfig, analyse, figures, report
+from chaosmeas.analysis.format import prose, with_uncertainty
 from chaosmeas.analysis.report import PANELS, format_summary, summary_dict, write_json, write_report
 from chaosmeas.datasets.reference_systems import henon
 from chaosmeas.errors import InputError
@@ -47,48 +52,203 @@ def test_report_folder_holds_summary_panels_and_html(case, tmp_path):
     series, analysis = case
     out = write_report(analysis, series, tmp_path / "report")
     names = {p.name for p in out.iterdir() if not p.name.startswith(".")}
-    assert names == {"summary.json", "report.html", *(name for name, _ in PANELS)}
+    # the Hénon case runs the surrogate test and fits a Lyapunov exponent: every panel draws
+    assert names == {"summary.json", "report.html", *(panel.name for panel in PANELS)}
     summary = json.loads((out / "summary.json").read_text())
     assert summary == json.loads(json.dumps(summary_dict(analysis, series)))
     assert all(math.isfinite(v) for v in numbers(summary))
     assert summary["source"]["unit"] == "um"
     html = (out / "report.html").read_text()
-    assert f"verdict: {summary['verdict']}" in html
+    assert f'<p class="label" style="background:{report.COLOURS["chaotic"]}">chaotic</p>' in html
     for text in summary["reasons"] + summary["warnings"]:
-        assert report.html.escape(text) in html
-    # self-contained: every panel embedded byte for byte, no external references
-    embedded = re.findall(r'src="data:image/png;base64,([^"]+)"', html)
-    assert [base64.b64decode(e) for e in embedded] == [
-        (out / name).read_bytes() for name, _ in PANELS
+        assert report.html.escape(prose(text)) in html
+    assert "+-" not in html and not re.search(r"\d um\b", html)
+    assert 'id="numbers"' in html and 'id="verdict"' in html
+    # self-contained: every panel embedded byte for byte, shown at 96 CSS px per inch (its
+    # design size) from 150 dpi pixels; no external references, no script
+    embedded = re.findall(r'width="(\d+)" height="(\d+)" src="data:image/png;base64,([^"]+)"', html)
+    assert [base64.b64decode(e) for _, _, e in embedded] == [
+        (out / panel.name).read_bytes() for panel in PANELS
     ]
+    for width, height, data in embedded:
+        png = base64.b64decode(data)
+        pixels = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+        assert (int(width), int(height)) == tuple(round(p * 96 / figures.DPI) for p in pixels)
     assert not re.search(r'(src|href)="(?!data:)', html)
+    assert "<script" not in html
+
+
+def test_decisive_panel_comes_first_and_sections_follow(case, tmp_path):
+    series, analysis = case
+    html = (write_report(analysis, series, tmp_path / "r") / "report.html").read_text()
+    order = [html.index(s) for s in ('id="verdict"', 'id="local_slopes"', 'id="phase_plane"',
+                                     'id="numbers"', 'id="surrogates"')]  # fmt: skip
+    assert order == sorted(order)
+
+
+def test_every_axis_carries_a_unit(case):
+    series, analysis = case
+    for panel in PANELS:
+        figure = panel.draw(analysis, series)
+        for ax in figure.axes:
+            for label in (ax.get_xlabel(), ax.get_ylabel()):
+                assert label, f"{panel.name}: an axis without a label"
+                assert re.search(r"\[.+\]|dimensionless|embedding dimension m|surrogates|in µm",
+                                 label), f"{panel.name}: no unit in {label!r}"  # fmt: skip
+                assert not re.search(r"\bum\b", label), label
+    ax = figures.local_slopes_panel(analysis, series).axes[0]
+    assert ax.get_xlabel() == "r [µm]" and ax.get_xscale() == "log"
+    ax = figures.spectrum_panel(analysis, series).axes[0]
+    assert ax.get_ylabel() == "power spectral density [µm²/Hz]"
+    ax = figures.pseudo_state_panel(analysis, series).axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("z(t) [µm]", "z(t + T) [µm]")
 
 
 def test_panels_show_what_the_analysis_used(case):
     series, analysis = case
     T = analysis.delay.samples
-    ax = report._plot_pseudo_state(analysis, series).axes[0]
+    ax = figures.pseudo_state_panel(analysis, series).axes[0]
     xy = ax.lines[0].get_xydata()
     np.testing.assert_array_equal(xy[:, 0], series.values[:-T])
     np.testing.assert_array_equal(xy[:, 1], series.values[T:])
-    ax = report._plot_autocorrelation(analysis, series).axes[0]
+    ax = figures.autocorrelation_panel(analysis, series).axes[0]
+    factor, unit = figures.time_scale(analysis.delay.acf.size / RATE)
     marked = [line.get_xdata()[0] for line in ax.lines if "T =" in str(line.get_label())]
-    assert marked == [pytest.approx(T / RATE)]
-    ax = report._plot_phase_plane(analysis, series).axes[0]
+    assert marked == [pytest.approx(T / RATE * factor)]
+    assert ax.get_xlabel() == f"lag [{unit}]"
+    ax = figures.phase_plane_panel(analysis, series).axes[0]
     z, dz = ax.lines[0].get_xydata().T
     np.testing.assert_array_equal(z, series.values)
     central = (series.values[2:] - series.values[:-2]) * RATE / 2
     np.testing.assert_allclose(dz[1:-1], central)
-    region = analysis.dimension.scaling_region
-    if region is not None:
-        ax = report._plot_local_slopes(analysis, series).axes[0]
-        (shade,) = [p for p in ax.patches if p.get_label() == "scaling region"]
-        x0, x1 = shade.get_x(), shade.get_x() + shade.get_width()
-        assert (x0, x1) == (pytest.approx(np.log10(region[0])), pytest.approx(np.log10(region[1])))
-    ax = report._plot_correlation_integral(analysis, series).axes[0]
+    d = analysis.dimension
+    ax = figures.local_slopes_panel(analysis, series).axes[0]
+    (shade,) = [p for p in ax.patches if p.get_label() == "scaling region"]
+    x0, x1 = shade.get_x(), shade.get_x() + shade.get_width()
+    assert (x0, x1) == (pytest.approx(d.scaling_region[0]), pytest.approx(d.scaling_region[1]))
+    (band,) = [c for c in ax.collections if c.get_label() == "D2 ± 1σ"]
+    y = band.get_paths()[0].vertices[:, 1]
+    assert (y.min(), y.max()) == (
+        pytest.approx(d.value - d.uncertainty),
+        pytest.approx(d.value + d.uncertainty),
+    )
+    slopes = [line for line in ax.lines if line.get_label().startswith("m =")]
+    assert len(slopes) == len(d.dimensions)
+    np.testing.assert_allclose(slopes[-1].get_xdata(), np.exp(d.log_r))
+    ax = figures.correlation_integral_panel(analysis, series).axes[0]
     assert len([line for line in ax.lines if line.get_label().startswith("m =")]) == len(
         analysis.correlation.dimensions
     )
+
+
+def test_dimension_panel_has_the_error_bars(case):
+    series, analysis = case
+    ax = figures.dimension_panel(analysis, series).axes[0]
+    (bars,) = ax.containers
+    segments = bars.lines[2][0].get_segments()
+    half = [(s[1][1] - s[0][1]) / 2 for s in segments]
+    np.testing.assert_allclose(half, analysis.dimension.by_dimension_uncertainty)
+
+
+def test_divergence_panel_draws_the_fit_behind_the_exponent(case):
+    series, analysis = case
+    estimate = analysis.lyapunov
+    assert estimate.value is not None
+    k, line = figures.fitted_line(estimate, RATE)
+    start, stop = estimate.fit_range
+    np.testing.assert_array_equal(k, np.arange(start, stop))
+    # slope = the exponent per sample; the line is the least-squares fit to S(k) there
+    slope, intercept = np.polyfit(k, estimate.divergence[start:stop], 1)
+    np.testing.assert_allclose(np.diff(line), estimate.value / RATE)
+    assert slope == pytest.approx(estimate.value / RATE, rel=1e-9)
+    np.testing.assert_allclose(line, intercept + slope * k, rtol=1e-9, atol=1e-12)
+    ax = figures.divergence_panel(analysis, series).axes[0]
+    (fit,) = [line for line in ax.lines if str(line.get_label()).startswith("fit: λ1 =")]
+    assert with_uncertainty(estimate.value, estimate.uncertainty, "1/s") in fit.get_label()
+
+
+def test_surrogate_panel_shows_data_against_distribution(case):
+    series, analysis = case
+    test = analysis.surrogates
+    ax = figures.surrogates_panel(analysis, series).axes[0]
+    heights = [patch.get_height() for patch in ax.patches]
+    assert sum(heights) == test.n
+    (data,) = [line for line in ax.lines if str(line.get_label()).startswith("data")]
+    assert data.get_xdata()[0] == pytest.approx(test.value)
+    assert f"rank {test.rank} of {test.n + 1}" in ax.get_title()
+    # no test, no panel: the table says why
+    assert figures.surrogates_panel(replace(analysis, surrogates=None), series) is None
+
+
+def test_surrogates_not_run_say_why(case):
+    _, analysis = case
+    lines = replace(analysis.spectrum, is_line_spectrum=True)
+    text = report.surrogates_outcome(replace(analysis, surrogates=None, spectrum=lines))
+    assert text.startswith("not run: not needed, because the spectrum consists of lines")
+    never = replace(analysis.config, surrogates="never")
+    text = report.surrogates_outcome(replace(analysis, surrogates=None, config=never))
+    assert text.startswith("not run: switched off")
+    assert (
+        "None"
+        not in dict(report.numbers_table(replace(analysis, surrogates=None)))["surrogate test"]
+    )
+
+
+def test_numbers_table_has_lines_lyapunov_delay_in_ms_and_the_file_metadata(tmp_path):
+    rate = 1000.0
+    t = np.arange(4000) / rate
+    x = 40.0 * np.sin(2 * np.pi * 32.0 * t) + 10.0 * np.sin(2 * np.pi * 64.0 * t)
+    x += np.random.default_rng(0).normal(0.0, 0.4, t.size)
+    path = tmp_path / "beam.csv"
+    path.write_text("# instrument: vibrometer 7\ntime_s,displacement_um\n"
+                    + "".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, x)))  # fmt: skip
+    series = read_series(path)
+    analysis = analyse(series.values, series.sampling_rate, AnalysisConfig(max_dim=4))
+    rows = dict(report.numbers_table(analysis, series))
+    assert rows["unit of the signal"] == "µm"
+    # 4000 samples in four Welch segments: 1 Hz bins, so whole hertz
+    assert re.search(r"of the power in 2 lines at 32, 64 Hz", rows["spectral lines"])
+    T = analysis.delay.samples
+    assert rows["delay T"].startswith(f"{T} samples = {T:g} ms")
+    assert "largest Lyapunov exponent λ1" in rows
+    html = (write_report(analysis, series, tmp_path / "r") / "report.html").read_text()
+    assert "<th>instrument</th><td>vibrometer 7</td>" in html
+    assert "spectrum consists of lines" in html  # the card's sentence: a regular verdict
+    assert "surrogates.png" not in {p.name for p in (tmp_path / "r").iterdir()}
+
+
+def test_fields_a_later_pipeline_adds_are_shown(case, tmp_path):
+    """A noise level on the Analysis is marked on the decisive panel and listed in the
+    table; an evidence table on the verdict is rendered; neither is required."""
+    series, analysis = case
+    Extended = dataclasses.make_dataclass(
+        "Extended", [("noise_level", float, 0.0), ("stride", int, 1)], bases=(type(analysis),),
+        frozen=True,
+    )  # fmt: skip
+    fields = {f.name: getattr(analysis, f.name) for f in dataclasses.fields(analysis)}
+    extended = Extended(**fields, noise_level=0.02, stride=3)
+    ax = figures.local_slopes_panel(extended, series).axes[0]
+    (noise,) = [line for line in ax.lines if line.get_label() == "noise level"]
+    assert noise.get_xdata()[0] == pytest.approx(0.02)
+    rows = dict(report.numbers_table(extended, series))
+    assert rows["noise level"] == "0.02" and rows["stride"] == "3"
+    Evidence = collections.namedtuple("Evidence", "name supports strength value detail")
+    verdict = types.SimpleNamespace(
+        label="chaotic", reasons=analysis.verdict.reasons,
+        evidence=(Evidence("plateau", "chaotic", "strong", 1.21, "m = 3..6"),),
+    )  # fmt: skip
+    out = write_report(replace(analysis, verdict=verdict), series, tmp_path / "r", plots=False)
+    html = (out / "report.html").read_text()
+    assert 'id="evidence"' in html
+    assert "<th>plateau</th><td>chaotic</td><td>strong</td><td>1.21</td>" in html
+
+
+def test_notebook_shows_the_card_and_the_decisive_panel(case):
+    series, analysis = case
+    fragment = report.notebook_html(analysis, series)
+    assert 'id="verdict"' in fragment and fragment.count("<img") == 1
+    assert 'id="local_slopes"' in fragment
+    assert analysis._repr_html_().count("<img") == 1  # what Jupyter calls
 
 
 def test_interrupted_report_leaves_nothing(case, tmp_path, monkeypatch):
@@ -167,14 +327,14 @@ def test_write_json_is_atomic(tmp_path, monkeypatch):
 
 def test_summary_line_states_verdict_dimension_delay_and_size(case):
     series, analysis = case
-    data = analysis.to_dict()
     text = format_summary(analysis, series)
-    assert text.splitlines()[0] == f"henon.csv: {data['verdict']}"
-    value = data["correlation_dimension"]["value"]
-    if value is not None:
-        assert f"D2 = {value:.3g}" in text
-    T = data["delay"]["samples"]
-    assert f"delay T = {T} sample" in text
-    assert f"{T / RATE * 1e3:.4g} ms" in text
+    assert text.splitlines()[0] == f"henon.csv: {analysis.verdict.label}"
+    d = analysis.dimension
+    assert f"D2 = {with_uncertainty(d.value, d.uncertainty)} from m = " in text
+    assert "µm (a factor" in text  # the scaling region in the file's unit
+    T = analysis.delay.samples
+    assert f"delay T = {T} sample{'s' if T != 1 else ''} = {T:g} ms" in text
     assert f"N = {len(series)} samples at {RATE:g} Hz" in text
+    assert "surrogates: linear Gaussian null rejected" in text
+    assert "+-" not in text
     assert re.search(r"time taken \d+\.\d\d s", text)

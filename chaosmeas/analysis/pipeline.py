@@ -93,6 +93,11 @@ class Analysis:
     timings: dict[str, float]
     lyapunov: LyapunovEstimate | None = None
 
+    def _repr_html_(self) -> str:  # Jupyter: the verdict card and the decisive panel
+        from chaosmeas.analysis.report import notebook_html
+
+        return notebook_html(self)
+
     def to_dict(self) -> dict:
         """The JSON contract of issue 3 (keys and types), plus extras; every number is
         finite or None, so ``json.dumps(..., allow_nan=False)`` succeeds."""

@@ -1,22 +1,26 @@
-"""The evidence behind a verdict: summary JSON, the panels of figure 15, a one-page HTML.
+"""What a physicist sees of an analysis: the summary lines, the JSON, and a one-page HTML
+report built after figure 15 of Popp & Stelter (1990).
 
-Figure 15 of Popp & Stelter (1990) shows, for a measured signal: (a) the phase plane,
-(b) the frequency spectrum, (c) the autocorrelation function, (d) the first two
-coordinates of the pseudo-state space z(t) vs z(t+T), (e) the correlation integrals
-log C(r) vs log r for m = 1..M. The report draws those panels, plus the time history,
-the local slopes d log C / d log r with the scaling region shaded, and D2 against m: the
-plots a reader needs to judge whether the slope has a plateau or keeps growing with m.
+The page reads from the answer to the evidence: a verdict card (colour, one sentence why,
+the three decisive numbers), the decisive panel (local slopes against r for every m:
+section 5 of the paper), the panels of figure 15, then the details (reasons, warnings,
+the numbers table, the verdict's evidence table when there is one, the file's instrument
+metadata and the pictures behind D2, the Lyapunov exponent and the surrogate test). The
+panels are drawn by :mod:`chaosmeas.analysis.figures`; every number is printed by
+:mod:`chaosmeas.analysis.format`. The page is self-contained and works offline: images
+inline as base64 PNG, no external CSS, no script.
 
 Everything is written atomically: into a temporary sibling folder first, renamed onto
 ``out_dir`` only when complete, so an interrupted run never leaves a report that looks
-finished. Matplotlib is used through its object API on the Agg canvas: no pyplot state,
-no display needed.
+finished.
 """
 
 from __future__ import annotations
 
 import base64
+import dataclasses
 import html
+import io
 import json
 import math
 import os
@@ -26,23 +30,44 @@ from pathlib import Path
 
 import numpy as np
 
+from chaosmeas._files import atomic_write, default_folder_mode
+from chaosmeas.analysis import figures
+from chaosmeas.analysis.format import (
+    duration,
+    number,
+    percent,
+    prose,
+    to_resolution,
+    unit_label,
+    with_uncertainty,
+)
 from chaosmeas.errors import InputError
 from chaosmeas.io import Series
 
-# (file name, caption) of every panel, in the order of the report
-PANELS = (
-    ("time_history.png", "Time history z(t)"),
-    ("phase_plane.png", "Phase plane: z against its derivative (fig. 15a)"),
-    ("spectrum.png", "Power spectrum (fig. 15b)"),
-    ("autocorrelation.png", "Autocorrelation with the chosen delay T (fig. 15c)"),
-    ("pseudo_state.png", "Pseudo-state space z(t) vs z(t+T) (fig. 15d)"),
-    ("correlation_integral.png", "Correlation integrals log C(r) vs log r, m = 1..M (fig. 15e)"),
-    ("local_slopes.png", "Local slopes d log C / d log r, scaling region shaded"),
-    ("dimension_vs_m.png", "Correlation exponent against embedding dimension m"),
-)
+__all__ = [
+    "PANELS",
+    "card_html",
+    "format_summary",
+    "notebook_html",
+    "numbers_table",
+    "summary_dict",
+    "surrogates_outcome",
+    "write_json",
+    "write_report",
+]
 
+PANELS = figures.PANELS
 _MARKER = ".chaosmeas-report"  # identifies a folder this module may replace
-_PLOT_POINTS = 20_000  # the line plots show at most this many samples
+# CSS pixels per inch: a panel is shown at the size matplotlib laid it out for (its tick
+# labels at their design size in points), drawn at figures.DPI for sharp screens
+_CSS_PX_PER_INCH = 96
+
+COLOURS = {
+    "regular": "#2e7d32",
+    "chaotic": "#c62828",
+    "noise": "#455a64",
+    "undetermined": "#b26a00",
+}
 
 
 # ----------------------------------------------------------------------------------------
@@ -81,27 +106,8 @@ def write_json(data: dict, path: str | os.PathLike) -> Path:
     Non-finite numbers are refused (``allow_nan=False``): the contract says every number
     is finite or null.
     """
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"--json {path} is a directory; give a file name such as result.json")
-    parent = path.parent
     text = json.dumps(_jsonable(data), indent=2, allow_nan=False)
-    try:
-        parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
-    except OSError as exc:
-        raise InputError(
-            f"cannot write --json {path}: {exc.strerror or exc}; choose a writable place"
-        ) from exc
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            stream.write(text + "\n")
-        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp makes it private
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, text + "\n", what="--json")
 
 
 # ----------------------------------------------------------------------------------------
@@ -111,8 +117,8 @@ def write_json(data: dict, path: str | os.PathLike) -> Path:
 def write_report(
     analysis, series: Series, out_dir: str | os.PathLike, *, plots: bool = True
 ) -> Path:
-    """Write ``summary.json``, the figure-15 panels as PNG and a self-contained
-    ``report.html`` (images embedded) into ``out_dir``, atomically.
+    """Write ``summary.json``, the panels as PNG and a self-contained ``report.html``
+    (images embedded) into ``out_dir``, atomically.
 
     An existing ``out_dir`` is replaced only if it is empty or a previous chaosmeas report;
     any other folder is refused rather than overwritten. If anything fails on the way,
@@ -129,16 +135,16 @@ def write_report(
         raise InputError(
             f"cannot write --out {out_dir}: {exc.strerror or exc}; choose a writable folder"
         ) from exc
-    os.chmod(staging, 0o777 & ~_umask())  # mkdtemp makes it private; a report is not
+    os.chmod(staging, default_folder_mode())  # mkdtemp makes it private; a report is not
     try:
         summary = summary_dict(analysis, series)
         write_json(summary, staging / "summary.json")
-        images: list[tuple[str, str, bytes]] = []
+        images: list[tuple[figures.Panel, bytes]] = []
         if plots:
-            for name, caption in PANELS:
-                figure = _PANEL_FUNCTIONS[name](analysis, series)
-                images.append((name, caption, _save_figure(figure, staging / name)))
-        (staging / "report.html").write_text(_html(summary, images), encoding="utf-8")
+            for panel, figure in figures.draw(analysis, series):
+                images.append((panel, _save_figure(figure, staging / panel.name)))
+        page = _html(analysis, series, summary, images)
+        (staging / "report.html").write_text(page, encoding="utf-8")
         (staging / _MARKER).write_text("written by chaosmeas.analysis.report\n", encoding="utf-8")
         _swap_into_place(staging, out_dir)
     except BaseException:
@@ -178,12 +184,173 @@ def _swap_into_place(staging: Path, out_dir: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
-def _save_figure(figure, path: Path) -> bytes:
+def figure_png(figure) -> bytes:
+    """The figure as PNG bytes at :data:`chaosmeas.analysis.figures.DPI`."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(figure)
-    figure.savefig(path, dpi=100)
-    return path.read_bytes()
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=figures.DPI)
+    return buffer.getvalue()
+
+
+def _save_figure(figure, path: Path) -> bytes:
+    png = figure_png(figure)
+    path.write_bytes(png)
+    return png
+
+
+# ----------------------------------------------------------------------------------------
+# sentences and numbers shared by the summary, the card and the table
+
+
+def _unit_of(analysis, series: Series | None) -> str:
+    unit = getattr(series, "unit", None) if series is not None else None
+    return unit_label(unit if unit is not None else getattr(analysis, "unit", None))
+
+
+def d2_text(analysis) -> str:
+    """D2 as "1.08 ± 0.06", or why there is none."""
+    d = analysis.dimension
+    if d.value is None:
+        return "no plateau of the local slopes"
+    return with_uncertainty(d.value, d.uncertainty)
+
+
+def region_text(analysis, series: Series | None) -> str | None:
+    """The scaling region as "r 4.6 to 35.3 µm (a factor 7.7)"; None without one."""
+    region = analysis.dimension.scaling_region
+    if region is None:
+        return None
+    lo, hi = region
+    return (
+        f"r = {number(lo)} to {number(hi)} {_unit_of(analysis, series)} "
+        f"(a factor {number(hi / lo, 2)})"
+    )
+
+
+def delay_text(analysis) -> str:
+    """The delay in samples and in time when the rate is known: "8 samples = 8 ms"."""
+    samples = int(analysis.delay.samples)
+    text = f"{samples} sample{'s' if samples != 1 else ''}"
+    if analysis.sampling_rate:
+        text += f" = {duration(samples / analysis.sampling_rate)}"
+    return text
+
+
+def lines_text(analysis) -> str:
+    """The line content: "99.95% of the power in 4 lines at 32, 63.2, 95.2, 127.2 Hz"."""
+    spectrum = analysis.spectrum
+    frequencies = np.asarray(spectrum.line_frequencies, dtype=float)
+    unit = "Hz" if analysis.sampling_rate else "cycles/sample"
+    if frequencies.size == 0:
+        return "no narrow spectral line (a continuous spectrum)"
+    resolution = float(getattr(spectrum, "resolution", float("nan")))
+    shown = ", ".join(to_resolution(f, resolution) for f in sorted(frequencies[:10]))
+    more = f" (the {10} strongest of {frequencies.size})" if frequencies.size > 10 else ""
+    n = frequencies.size
+    return (
+        f"{percent(spectrum.line_fraction)} of the power in {n} line{'s' if n != 1 else ''} "
+        f"at {shown} {unit}{more}"
+    )
+
+
+def surrogates_outcome(analysis) -> str:
+    """The surrogate test in words; when it was not run, why not ("not run: not needed,
+    because ...", after :func:`chaosmeas.analysis.verdict.needs_surrogates`)."""
+    test = analysis.surrogates
+    if test is not None:
+        outcome = "rejected" if test.rejected else "not rejected"
+        return (
+            f"linear Gaussian null {outcome}: {test.statistic.replace('_', ' ')} of the data "
+            f"{number(test.value)} against {number(float(np.min(test.surrogate_values)))} to "
+            f"{number(float(np.max(test.surrogate_values)))} for {test.n} {test.kind} "
+            f"surrogates (rank {test.rank}, p = {number(test.p_value, 2)})"
+        )
+    config = getattr(analysis, "config", None)
+    if getattr(config, "surrogates", "auto") == "never":
+        return "not run: switched off (surrogates = 'never')"
+    if analysis.spectrum.is_line_spectrum:
+        return (
+            "not run: not needed, because the spectrum consists of lines (regular motion, "
+            "whatever the test would say)"
+        )
+    growth = analysis.dimension.growth_per_dimension
+    if analysis.dimension.value is None and growth is not None:
+        return (
+            f"not run: not needed, because the local slopes grow with m by {number(growth, 2)} "
+            "per dimension on their own, as noise's do"
+        )
+    return "not run: not needed for this verdict"
+
+
+def lyapunov_text(analysis) -> str:
+    """λ1 ± uncertainty in its unit with the method, or why none is given."""
+    estimate = getattr(analysis, "lyapunov", None)
+    if estimate is None:
+        return "not computed"
+    if estimate.value is None:
+        return "not given: the divergence curve has no linear stretch below saturation"
+    text = with_uncertainty(estimate.value, estimate.uncertainty, estimate.unit)
+    unc = estimate.uncertainty
+    if unc is not None and abs(estimate.value) <= 2.0 * unc:
+        text += ", consistent with zero"
+    text += f" ({estimate.method}"
+    if estimate.cross_check is not None:
+        text += f"; Kantz {number(estimate.cross_check)} {estimate.unit}"
+    text += ")"
+    if not estimate.reliable:
+        text += ", unreliable"
+    return text
+
+
+def why(analysis, series: Series | None = None) -> str:
+    """One sentence: why this verdict."""
+    label = analysis.verdict.label
+    d = analysis.dimension
+    if label == "regular" and analysis.spectrum.is_line_spectrum:
+        return f"The spectrum consists of lines ({lines_text(analysis)}): periodic or " + (
+            "quasi-periodic motion."
+        )
+    if label == "regular" and d.value is not None:
+        return f"The local slopes form a plateau at D2 = {d2_text(analysis)}: a closed orbit."
+    if label == "chaotic":
+        return (
+            f"The local slopes form a plateau at D2 = {d2_text(analysis)} over "
+            f"{region_text(analysis, series)}, and the data are more predictable than "
+            "linearly correlated noise: a chaotic attractor."
+        )
+    if label == "noise" and d.growth_per_dimension is not None:
+        return (
+            "The local slopes keep growing with the embedding dimension (by "
+            f"{number(d.growth_per_dimension, 2)} per dimension) and form no plateau: noise."
+        )
+    reasons = analysis.verdict.reasons
+    first = prose(reasons[0]) if reasons else "no evidence"
+    return f"The evidence does not settle it: {first}."
+
+
+def decisive_numbers(analysis, series: Series | None = None) -> list[tuple[str, str]]:
+    """The three numbers of the verdict card: D2, the spectral lines, and the surrogate
+    test (or the Lyapunov exponent when the surrogates were not needed)."""
+    d = analysis.dimension
+    d2 = d2_text(analysis)
+    if d.value is not None:
+        d2 += f", from m = {d.embedding_dimension}" if d.embedding_dimension else ""
+        d2 += f"; {region_text(analysis, series)}"
+    elif d.growth_per_dimension is not None:
+        d2 += f"; slopes grow by {number(d.growth_per_dimension, 2)} per dimension"
+    third: tuple[str, str]
+    estimate = getattr(analysis, "lyapunov", None)
+    if analysis.surrogates is None and estimate is not None and estimate.value is not None:
+        third = ("largest Lyapunov exponent λ1", lyapunov_text(analysis))
+    else:
+        third = ("surrogate test", surrogates_outcome(analysis))
+    return [
+        ("correlation dimension D2", d2),
+        ("power spectrum", lines_text(analysis)),
+        third,
+    ]
 
 
 # ----------------------------------------------------------------------------------------
@@ -191,317 +358,294 @@ def _save_figure(figure, path: Path) -> bytes:
 
 
 def format_summary(analysis, series: Series) -> str:
-    """A few lines for the terminal: verdict, D2 +- uncertainty, delay, N, time taken."""
-    data = analysis.to_dict()
+    """A few lines for the terminal: verdict, D2 ± uncertainty, delay, N, time taken."""
     name = Path(str(series.metadata.get("path", "series"))).name
-    lines = [f"{name}: {data['verdict']}"]
-    dimension = data["correlation_dimension"]
-    if dimension["value"] is not None:
-        text = f"  D2 = {dimension['value']:.3g}"
-        if dimension["uncertainty"] is not None:
-            text += f" +- {dimension['uncertainty']:.2g}"
-        details = []
-        if dimension["embedding_dimension"] is not None:
-            details.append(f"from m = {dimension['embedding_dimension']}")
-        if dimension["scaling_region"] is not None:
-            lo, hi = dimension["scaling_region"]
-            details.append(f"r in [{lo:.3g}, {hi:.3g}]")
-        details.append("saturated" if dimension["saturated"] else "not saturated")
-        lines.append(text + f" ({', '.join(details)})")
+    lines = [f"{name}: {analysis.verdict.label}"]
+    d = analysis.dimension
+    if d.value is not None:
+        text = f"  D2 = {d2_text(analysis)}"
+        if d.embedding_dimension is not None:
+            text += f" from m = {d.embedding_dimension}"
+        text += f" over {region_text(analysis, series)}, "
+        lines.append(text + ("saturated" if d.saturated else "not saturated"))
     else:
         lines.append("  D2: no scaling region found")
-    delay = data["delay"]
-    text = f"  delay T = {delay['samples']} sample{'s' if delay['samples'] != 1 else ''}"
-    if delay.get("seconds") is not None:
-        text += f" = {_seconds(delay['seconds'])}"
-    lines.append(f"{text} ({delay['method']})")
-    text = f"  N = {data['n_samples']} samples"
-    if data.get("sampling_rate_hz") is not None:
-        rate = data["sampling_rate_hz"]
-        text += f" at {rate:g} Hz ({_seconds(data['n_samples'] / rate)})"
+    lines.append(f"  delay T = {delay_text(analysis)} ({analysis.delay.method})")
+    text = f"  N = {analysis.n_samples} samples"
+    if analysis.sampling_rate is not None:
+        rate = analysis.sampling_rate
+        text += f" at {rate:g} Hz ({duration(analysis.n_samples / rate)})"
     lines.append(text)
-    surrogates = data.get("surrogates") or {}
-    if surrogates.get("n"):
-        outcome = {True: "linear null rejected", False: "linear null not rejected"}.get(
-            surrogates.get("rejected_linear_null"), "not decided"
-        )
-        lines.append(f"  surrogates: {surrogates['n']} on {surrogates['statistic']}, {outcome}")
-    lyapunov = data.get("lyapunov") or {}
-    if lyapunov.get("value") is not None:
-        text = f"  largest Lyapunov exponent {lyapunov['value']:.3g}"
-        if lyapunov.get("uncertainty") is not None:
-            text += f" +- {lyapunov['uncertainty']:.2g}"
-        text += f" {lyapunov['unit']}"
-        if not lyapunov.get("reliable", True):
-            text += " (unreliable)"
-        lines.append(text)
-    elif "lyapunov" in data:
-        lines.append("  largest Lyapunov exponent: no linear divergence region (not given)")
-    for reason in data.get("reasons", []):
-        lines.append(f"  - {reason}")
-    for warning in _unique([*series.warnings, *data.get("warnings", [])]):
-        lines.append(f"  warning: {warning}")
-    total = sum(float(v) for v in data.get("timings_s", {}).values())
-    lines.append(f"  time taken {total:.2f} s")
+    lines.append(f"  spectrum: {lines_text(analysis)}")
+    lines.append(f"  surrogates: {surrogates_outcome(analysis)}")
+    lines.append(f"  largest Lyapunov exponent: {lyapunov_text(analysis)}")
+    for reason in analysis.verdict.reasons:
+        lines.append(f"  - {prose(reason)}")
+    for warning in _unique([*series.warnings, *analysis.warnings]):
+        lines.append(f"  warning: {prose(warning)}")
+    lines.append(f"  time taken {_total_time(analysis):.2f} s (the analysis, reading excluded)")
     return "\n".join(lines)
 
 
-def _seconds(value: float) -> str:
-    for unit, scale in (("s", 1.0), ("ms", 1e-3), ("us", 1e-6)):
-        if abs(value) >= scale or unit == "us":
-            return f"{value / scale:.4g} {unit}"
-    raise AssertionError  # pragma: no cover
+def _total_time(analysis) -> float:
+    return float(sum(float(v) for v in analysis.timings.values()))
 
 
 # ----------------------------------------------------------------------------------------
-# panels: each takes (analysis, series) and returns a matplotlib Figure
+# HTML pieces
 
 
-def _figure(width: float = 6.0, height: float = 4.0):
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(width, height), layout="constrained")
-    return figure, figure.add_subplot()
-
-
-def _time_axis(series: Series) -> tuple[np.ndarray, str]:
-    n = len(series)
-    if series.time is not None:
-        return series.time, "t [s]"
-    if series.sampling_rate is not None:
-        return np.arange(n) / series.sampling_rate, "t [s]"
-    return np.arange(n, dtype=np.float64), "sample"
-
-
-def _signal_label(series: Series) -> str:
-    return f"z [{series.unit}]" if series.unit else "z"
-
-
-def _plot_time_history(analysis, series: Series):
-    figure, ax = _figure(8.0, 3.0)
-    t, label = _time_axis(series)
-    step = max(1, len(series) // _PLOT_POINTS)
-    ax.plot(t[::step], series.values[::step], lw=0.6)
-    ax.set(xlabel=label, ylabel=_signal_label(series))
-    if step > 1:
-        ax.set_title(f"every {step}th sample shown", fontsize=8)
-    return figure
-
-
-def _derivative(series: Series) -> tuple[np.ndarray, str]:
-    # central differences: the phase plane of fig. 15a, from the sampled signal
-    spacing = 1.0 / series.sampling_rate if series.sampling_rate else 1.0
-    unit = "/s" if series.sampling_rate else "/sample"
-    return np.gradient(series.values, spacing), f"dz/dt [{series.unit or 'z'}{unit}]"
-
-
-def _plot_phase_plane(analysis, series: Series):
-    figure, ax = _figure(5.0, 4.5)
-    derivative, label = _derivative(series)
-    step = max(1, len(series) // _PLOT_POINTS)
-    ax.plot(series.values[::step], derivative[::step], lw=0.4)
-    ax.set(xlabel=_signal_label(series), ylabel=label)
-    return figure
-
-
-def _spectrum(analysis, series: Series) -> tuple[np.ndarray, np.ndarray, str]:
-    spectrum = getattr(analysis, "spectrum", None)
-    frequencies = getattr(spectrum, "frequencies", None)
-    power = getattr(spectrum, "power", None)
-    if frequencies is not None and power is not None and len(frequencies) == len(power):
-        frequencies, power = np.asarray(frequencies), np.asarray(power)
-    else:
-        from scipy.signal import welch
-
-        fs = series.sampling_rate or 1.0
-        frequencies, power = welch(series.values, fs=fs, nperseg=min(len(series), 4096))
-    unit = "Hz" if series.sampling_rate else "1/sample"
-    return frequencies, power, unit
+def numbers_table(analysis, series: Series | None = None) -> list[tuple[str, str]]:
+    """(quantity, value with unit) rows of the numbers table."""
+    d, cs = analysis.dimension, analysis.correlation
+    rate = analysis.sampling_rate
+    unit = _unit_of(analysis, series)
+    rows: list[tuple[str, str]] = []
+    if series is not None:
+        metadata = series.metadata
+        rows.append(("source", str(metadata.get("path", "in memory"))))
+        if metadata.get("column") is not None:
+            rows.append(("column", str(metadata["column"])))
+        if metadata.get("channel") is not None:
+            rows.append(("channel", str(metadata["channel"])))
+    rows.append(("unit of the signal", unit))
+    text = f"{analysis.n_samples}"
+    if rate:
+        text += f" ({duration(analysis.n_samples / rate)})"
+    rows.append(("samples N", text))
+    rate_text = "not stated (times in samples)" if rate is None else f"{rate:g} Hz"
+    if series is not None and series.metadata.get("rate_source"):
+        rate_text += f" (from the {series.metadata['rate_source']})"
+    rows.append(("sampling rate", rate_text))
+    d2 = d2_text(analysis)
+    if d.embedding_dimension is not None:
+        d2 += f", reached from m = {d.embedding_dimension}"
+    rows.append(("correlation dimension D2", d2))
+    rows.append(("scaling region", region_text(analysis, series) or "none found"))
+    rows.append(("saturated with m", "yes" if d.saturated else "no"))
+    if d.growth_per_dimension is not None:
+        rows.append(("growth of the slopes", f"{number(d.growth_per_dimension, 2)} per dimension"))
+    rows.append(("delay T", f"{delay_text(analysis)} ({analysis.delay.method.replace('_', ' ')})"))
+    theiler = int(cs.theiler)
+    text = f"{theiler} samples" + (f" = {duration(theiler / rate)}" if rate else "")
+    rows.append(("Theiler window", text))
+    text = f"{int(cs.n_vectors)} delay vectors, {cs.norm} norm, m = 1..{int(cs.dimensions[-1])}"
+    if cs.n_reference is not None:
+        text += (
+            f"; exact up to r = {number(cs.subsample_radius)} {unit}, above from "
+            f"{cs.n_reference} reference points"
+        )
+    rows.append(("correlation sums", text))
+    rows.append(("spectral lines", lines_text(analysis)))
+    rows.append(("spectral flatness", number(analysis.spectrum.flatness, 2)))
+    rows.append(("largest Lyapunov exponent λ1", lyapunov_text(analysis)))
+    rows.append(("surrogate test", surrogates_outcome(analysis)))
+    rows.extend(_new_fields(analysis))
+    rows.append(("time taken", f"{_total_time(analysis):.2f} s (the analysis)"))
+    return rows
 
 
-def _plot_spectrum(analysis, series: Series):
-    figure, ax = _figure()
-    frequencies, power, unit = _spectrum(analysis, series)
-    keep = (frequencies > 0) & (power > 0)
-    ax.semilogy(frequencies[keep], power[keep], lw=0.7)
-    ax.set(xlabel=f"f [{unit}]", ylabel="power spectral density")
-    return figure
+# the fields of Analysis the table above already shows; any other field (added by a later
+# version of the pipeline: noise level, fixed-pairs statistics, effective rate) is shown
+# as it is, so the report never hides a number the analysis computed
+_SHOWN = {
+    "n_samples", "sampling_rate", "config", "delay", "correlation", "dimension", "spectrum",
+    "surrogates", "verdict", "warnings", "timings", "lyapunov",
+}  # fmt: skip
 
 
-def _lag_scale(series: Series) -> tuple[float, str]:
-    if series.sampling_rate:
-        return 1.0 / series.sampling_rate, "lag [s]"
-    return 1.0, "lag [samples]"
+def _new_fields(analysis) -> list[tuple[str, str]]:
+    if not dataclasses.is_dataclass(analysis):
+        return []
+    rows = []
+    for field in dataclasses.fields(analysis):
+        if field.name in _SHOWN:
+            continue
+        value = getattr(analysis, field.name, None)
+        label = field.name.replace("_", " ")
+        if dataclasses.is_dataclass(value):
+            parts = [
+                f"{f.name.replace('_', ' ')} {_plain(getattr(value, f.name))}"
+                for f in dataclasses.fields(value)
+                if _is_scalar(getattr(value, f.name))
+            ]
+            if parts:
+                rows.append((label, "; ".join(parts)))
+        elif _is_scalar(value):
+            rows.append((label, _plain(value)))
+    return rows
 
 
-def _plot_autocorrelation(analysis, series: Series):
-    figure, ax = _figure()
-    delay = analysis.delay
-    scale, label = _lag_scale(series)
-    acf = np.asarray(delay.acf)
-    lags = np.arange(acf.size) * scale
-    ax.plot(lags, acf, lw=0.8)
-    ax.axhline(0.0, color="0.6", lw=0.5)
-    ax.axvline(delay.samples * scale, color="C3", lw=1.0, label=f"T = {delay.samples} samples")
-    zero = getattr(delay, "acf_zero", None)
-    if zero is not None and math.isfinite(zero) and abs(zero - delay.samples) > 0.5:
-        ax.axvline(zero * scale, color="C2", lw=0.8, ls="--", label="first zero of the ACF")
-    ax.set(xlabel=label, ylabel="autocorrelation")
-    ax.legend(fontsize=8)
-    return figure
+def _is_scalar(value) -> bool:
+    return value is None or isinstance(value, (str, bool, int, float, np.integer, np.floating))
 
 
-def _plot_pseudo_state(analysis, series: Series):
-    figure, ax = _figure(5.0, 4.5)
-    delay = int(analysis.delay.samples)
-    x = series.values
-    step = max(1, (len(x) - delay) // _PLOT_POINTS)
-    ax.plot(x[:-delay:step] if delay else x[::step], x[delay::step], ".", ms=1.0)
-    ax.set(xlabel="z(t)", ylabel=f"z(t + T), T = {delay} samples")
-    return figure
+def _plain(value) -> str:
+    if value is None:
+        return "n/a"
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return number(float(value))
+    return prose(str(value))
 
 
-def _plot_correlation_integral(analysis, series: Series):
-    figure, ax = _figure()
-    correlation = analysis.correlation
-    c = np.asarray(correlation.C)
-    radii = np.asarray(correlation.radii)
-    for m, row in zip(correlation.dimensions, c):
-        keep = row > 0  # C(r) = 0 has no logarithm: those radii are not drawn
-        ax.plot(np.log10(radii[keep]), np.log10(row[keep]), lw=0.8, label=f"m = {int(m)}")
-    _shade_region(ax, analysis.dimension.scaling_region, np.log10)
-    ax.set(xlabel="log10 r", ylabel="log10 C(r)")
-    ax.legend(fontsize=6, ncols=2)
-    return figure
-
-
-def _shade_region(ax, region, transform) -> None:
-    if region is not None:
-        lo, hi = region
-        ax.axvspan(transform(lo), transform(hi), color="C1", alpha=0.15, label="scaling region")
-
-
-def _plot_local_slopes(analysis, series: Series):
-    figure, ax = _figure()
-    dimension = analysis.dimension
-    log10_r = np.asarray(dimension.log_r) / np.log(10.0)  # dimension.py uses natural logs
-    slopes = np.asarray(dimension.local_slopes)
-    for m, row in zip(dimension.dimensions, slopes):
-        ax.plot(log10_r, row, lw=0.8, label=f"m = {int(m)}")
-    _shade_region(ax, dimension.scaling_region, np.log10)
-    if dimension.value is not None:
-        ax.axhline(dimension.value, color="k", lw=0.8, ls="--", label=f"D2 = {dimension.value:.3g}")
-    ax.set(xlabel="log10 r", ylabel="d log C / d log r")
-    if slopes.size:
-        top = float(np.nanmax(slopes)) if np.isfinite(slopes).any() else 1.0
-        ax.set_ylim(0.0, max(1.0, min(top, 2.0 * max(dimension.dimensions))) * 1.05)
-    ax.legend(fontsize=6, ncols=2)
-    return figure
-
-
-def _plot_dimension_vs_m(analysis, series: Series):
-    figure, ax = _figure(5.0, 4.0)
-    dimension = analysis.dimension
-    m = np.asarray(dimension.dimensions)
-    values = np.asarray(dimension.by_dimension, dtype=np.float64)
-    errors = np.asarray(dimension.by_dimension_uncertainty, dtype=np.float64)
-    if values.size == m.size:
-        ax.errorbar(m, values, yerr=errors if errors.size == m.size else None, fmt="o-", ms=4)
-    ax.plot(m, m, color="0.6", lw=0.8, ls=":", label="noise: slope = m")
-    if dimension.value is not None:
-        ax.axhline(dimension.value, color="k", lw=0.8, ls="--", label=f"D2 = {dimension.value:.3g}")
-    ax.set(xlabel="embedding dimension m", ylabel="correlation exponent")
-    ax.legend(fontsize=8)
-    return figure
-
-
-_PANEL_FUNCTIONS = {
-    "time_history.png": _plot_time_history,
-    "phase_plane.png": _plot_phase_plane,
-    "spectrum.png": _plot_spectrum,
-    "autocorrelation.png": _plot_autocorrelation,
-    "pseudo_state.png": _plot_pseudo_state,
-    "correlation_integral.png": _plot_correlation_integral,
-    "local_slopes.png": _plot_local_slopes,
-    "dimension_vs_m.png": _plot_dimension_vs_m,
-}
-
-
-# ----------------------------------------------------------------------------------------
-# HTML
-
-
-def _html(summary: dict, images: list[tuple[str, str, bytes]]) -> str:
-    e = html.escape
-    dimension = summary["correlation_dimension"]
-    delay = summary["delay"]
-    surrogates = summary.get("surrogates") or {}
-    d2 = "none found"
-    if dimension["value"] is not None:
-        d2 = f"{dimension['value']:.3g}"
-        if dimension["uncertainty"] is not None:
-            d2 += f" &plusmn; {dimension['uncertainty']:.2g}"
-    rows = [
-        ("source", e(str(summary["source"].get("path")))),
-        ("samples", f"{summary['n_samples']}"),
-        ("sampling rate", _rate(summary["sampling_rate_hz"])),
-        ("correlation dimension D2", d2),
-        ("embedding dimension", e(str(dimension["embedding_dimension"]))),
-        ("scaling region r", e(_region(dimension["scaling_region"]))),
-        ("saturated", "yes" if dimension["saturated"] else "no"),
-        ("delay T", e(f"{delay['samples']} samples ({delay['method']})")),
-        ("surrogates", e(f"{surrogates.get('n')} on {surrogates.get('statistic')}: "
-                         f"linear null rejected = {surrogates.get('rejected_linear_null')}")),
-        ("time taken", e(f"{sum(summary.get('timings_s', {}).values()):.2f} s")),
+def evidence_rows(analysis) -> list[tuple[str, str, str, str, str]]:
+    """(name, supports, strength, value, detail) of ``analysis.verdict.evidence``, when the
+    verdict carries an evidence table; [] otherwise."""
+    evidence = getattr(analysis.verdict, "evidence", None) or ()
+    return [
+        tuple(_plain(getattr(item, key, None)) for key in
+              ("name", "supports", "strength", "value", "detail"))
+        for item in evidence
     ]  # fmt: skip
-    table = "\n".join(f"<tr><th>{k}</th><td>{v}</td></tr>" for k, v in rows)
-    reasons = "".join(f"<li>{e(r)}</li>" for r in summary.get("reasons", [])) or "<li>none</li>"
-    warnings = "".join(f"<li>{e(w)}</li>" for w in summary.get("warnings", [])) or "<li>none</li>"
-    figures = "\n".join(
-        f'<figure><img alt="{e(caption)}" src="data:image/png;base64,'
-        f'{base64.b64encode(png).decode("ascii")}"><figcaption>{e(caption)}</figcaption></figure>'
-        for _, caption, png in images
+
+
+def _img(png: bytes, alt: str) -> str:
+    width, height = _png_size(png)
+    scale = _CSS_PX_PER_INCH / figures.DPI
+    data = base64.b64encode(png).decode("ascii")
+    return (
+        f'<img alt="{html.escape(alt)}" width="{round(width * scale)}" '
+        f'height="{round(height * scale)}" src="data:image/png;base64,{data}">'
     )
-    verdict = e(summary["verdict"])
+
+
+def _png_size(png: bytes) -> tuple[int, int]:
+    # IHDR: width and height are the big-endian words at bytes 16-24 of every PNG
+    return int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+
+
+def _figure_html(panel: figures.Panel, png: bytes) -> str:
+    e = html.escape
+    return (
+        f'<figure id="{e(panel.name.removesuffix(".png"))}">{_img(png, panel.caption)}'
+        f"<figcaption>{e(panel.caption)}</figcaption></figure>"
+    )
+
+
+def card_html(analysis, series: Series | None = None) -> str:
+    """The verdict card: the label in its colour, one sentence why, the decisive numbers."""
+    e = html.escape
+    label = analysis.verdict.label
+    numbers = "".join(
+        f"<div><dt>{e(name)}</dt><dd>{e(value)}</dd></div>"
+        for name, value in decisive_numbers(analysis, series)
+    )
+    return (
+        f'<section class="card" id="verdict" style="border-color:{COLOURS.get(label, "#444")}">'
+        f'<p class="label" style="background:{COLOURS.get(label, "#444")}">{e(label)}</p>'
+        f'<p class="why">{e(why(analysis, series))}</p><dl class="decisive">{numbers}</dl>'
+        "</section>"
+    )
+
+
+_CSS = """
+body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 1em auto;
+       padding: 0 16px; color: #222; line-height: 1.4; }
+h1 { font-size: 1.4em; margin: 0.3em 0; } h2 { margin-top: 1.6em; }
+.card { border: 3px solid; border-radius: 8px; padding: 0.8em 1em; margin: 1em 0; }
+.card .label { display: inline-block; color: #fff; font-size: 1.8em; font-weight: bold;
+               margin: 0; padding: 0.1em 0.6em; border-radius: 6px; }
+.card .why { font-size: 1.15em; margin: 0.6em 0; }
+.decisive { display: grid; grid-template-columns: repeat(auto-fit, minmax(min(240px, 100%), 1fr));
+            gap: 0.8em; margin: 0; }
+.decisive dt { font-size: 0.85em; color: #555; } .decisive dd { margin: 0; font-weight: 600; }
+.grid { display: grid; gap: 16px; align-items: start;
+        grid-template-columns: repeat(auto-fill, minmax(min(576px, 100%), 1fr)); }
+figure { margin: 0; } figcaption { font-size: 0.9em; color: #444; }
+img { display: block; max-width: 100%; height: auto; }
+table { border-collapse: collapse; max-width: 100%; }
+th, td { text-align: left; padding: 0.25em 0.8em; border-bottom: 1px solid #ddd;
+         vertical-align: top; overflow-wrap: anywhere; }
+th { font-weight: 600; white-space: nowrap; }
+"""
+
+
+def notebook_html(analysis, series: Series | None = None) -> str:
+    """The verdict card and the decisive panel as an HTML fragment (``_repr_html_`` of
+    :class:`chaosmeas.analysis.Analysis` in Jupyter)."""
+    parts = [f"<style>{_CSS_NOTEBOOK}</style>", card_html(analysis, series)]
+    for panel, figure in figures.draw(analysis, series, ("decisive",)):
+        parts.append(_figure_html(panel, figure_png(figure)))
+    return '<div class="chaosmeas">' + "".join(parts) + "</div>"
+
+
+_CSS_NOTEBOOK = (
+    ".chaosmeas .card { border: 3px solid; border-radius: 8px; padding: 0.6em 1em; }"
+    ".chaosmeas .label { display: inline-block; color: #fff; font-size: 1.5em; "
+    "font-weight: bold; margin: 0; padding: 0.1em 0.5em; border-radius: 6px; }"
+    ".chaosmeas dl { display: flex; flex-wrap: wrap; gap: 1.5em; }"
+    ".chaosmeas dd { margin: 0; font-weight: 600; } .chaosmeas img { max-width: 100%; }"
+)
+
+
+def _table(rows, header=None, id_=None) -> str:
+    e = html.escape
+    head = ""
+    if header:
+        head = "<tr>" + "".join(f"<th>{e(h)}</th>" for h in header) + "</tr>"
+    body = "".join(
+        "<tr>" + f"<th>{e(row[0])}</th>" + "".join(f"<td>{e(c)}</td>" for c in row[1:]) + "</tr>"
+        for row in rows
+    )
+    attribute = f' id="{id_}"' if id_ else ""
+    return f"<table{attribute}>{head}{body}</table>"
+
+
+def _list(items) -> str:
+    items = list(items)
+    if not items:
+        return "<p>none</p>"
+    return "<ul>" + "".join(f"<li>{html.escape(prose(i))}</li>" for i in items) + "</ul>"
+
+
+def _html(analysis, series: Series, summary: dict, images) -> str:
+    e = html.escape
+    by_section: dict[str, list[str]] = {}
+    for panel, png in images:
+        by_section.setdefault(panel.section, []).append(_figure_html(panel, png))
+    label = analysis.verdict.label
+    name = Path(str(series.metadata.get("path", "series"))).name
+    parts = [
+        f"<h1>Regular, chaotic or noise? {e(name)}</h1>",
+        card_html(analysis, series),
+    ]
+    if by_section.get("decisive"):
+        parts.append("<h2>The decisive picture (section 5 of Popp &amp; Stelter 1990)</h2>")
+        parts.append('<div class="grid">' + "".join(by_section["decisive"]) + "</div>")
+    if by_section.get("figure 15"):
+        parts.append("<h2>The evidence of figure 15 (Popp &amp; Stelter 1990)</h2>")
+        parts.append('<div class="grid">' + "".join(by_section["figure 15"]) + "</div>")
+    parts.append("<h2>Details</h2>")
+    parts.append("<h3>Reasons</h3>" + _list(analysis.verdict.reasons))
+    parts.append("<h3>Warnings</h3>" + _list(summary.get("warnings", [])))
+    parts.append("<h3>Numbers</h3>" + _table(numbers_table(analysis, series), id_="numbers"))
+    evidence = evidence_rows(analysis)
+    if evidence:
+        header = ("evidence", "supports", "strength", "value", "detail")
+        parts.append("<h3>Evidence table</h3>" + _table(evidence, header, id_="evidence"))
+    file_metadata = series.metadata.get("file_metadata") or {}
+    if file_metadata:
+        rows = [(str(k), str(v)) for k, v in file_metadata.items()]
+        parts.append("<h3>The file's metadata</h3>" + _table(rows, id_="metadata"))
+    if by_section.get("details"):
+        parts.append('<div class="grid">' + "".join(by_section["details"]) + "</div>")
+    body = "\n".join(parts)
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
-<title>chaosmeas: {verdict}</title>
-<style>
-body {{ font-family: sans-serif; max-width: 70em; margin: 2em auto; color: #222; }}
-.verdict {{ font-size: 2em; font-weight: bold; }}
-table {{ border-collapse: collapse; }} th, td {{ text-align: left; padding: 0.2em 1em; }}
-figure {{ display: inline-block; margin: 0.5em; vertical-align: top; }}
-img {{ max-width: 34em; }} figcaption {{ font-size: 0.85em; }}
-</style></head><body>
-<h1>Regular, chaotic or noise?</h1>
-<p class="verdict">verdict: {verdict}</p>
-<h2>Reasons</h2><ul>{reasons}</ul>
-<h2>Warnings</h2><ul>{warnings}</ul>
-<h2>Numbers</h2><table>{table}</table>
-<h2>Evidence (after figure 15 of Popp &amp; Stelter 1990)</h2>
-{figures}
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>chaosmeas: {e(label)} ({e(name)})</title>
+<style>{_CSS}</style></head><body>
+{body}
 </body></html>
 """
 
 
-def _rate(rate) -> str:
-    return "not stated" if rate is None else f"{rate:g} Hz"
-
-
-def _region(region) -> str:
-    if region is None:
-        return "none"
-    return f"{region[0]:.3g} to {region[1]:.3g}"
-
-
 # ----------------------------------------------------------------------------------------
 # helpers
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
 
 
 def _unique(items) -> list[str]:
