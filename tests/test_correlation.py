@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from oracles import brute_force_counts
 
 from chaosmeas.analysis.correlation import (
     admissible_pairs,
-    brute_force_counts,
     correlation_sum,
     default_radii,
 )

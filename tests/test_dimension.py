@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from chaosmeas.analysis.correlation import CorrelationSum
-from chaosmeas.analysis.dimension import ScalingRegion, correlation_dimension, local_slopes
+from chaosmeas.analysis.dimension import ScalingRegion, correlation_dimension, correlation_slopes
 
 N_PAIRS = 10**15  # large, so rounding counts to integers leaves the slopes exact to ~1e-6
 
@@ -50,7 +50,7 @@ RADII = np.geomspace(1e-3, 1.0, 100)
 
 def test_local_slopes_recover_the_exponent_of_a_power_law():
     cs = _sums(_attractor(1.7, RADII), RADII)
-    log_r, slopes = local_slopes(cs)
+    log_r, slopes = correlation_slopes(cs)
     expected = np.minimum(np.arange(1, 11), 1.7)[:, None]
     np.testing.assert_allclose(slopes, np.broadcast_to(expected, slopes.shape), atol=1e-4)
     # centres of 7-point windows
@@ -62,7 +62,7 @@ def test_radii_without_pairs_are_dropped_not_turned_into_nan():
     log_c = _attractor(1.5, RADII)
     log_c[-1, :20] = -np.inf  # no pairs at the 20 smallest radii in m = 10
     cs = _sums(log_c, RADII)
-    log_r, slopes = local_slopes(cs)
+    log_r, slopes = correlation_slopes(cs)
     assert np.all(np.isfinite(slopes))
     assert log_r[0] > np.log(RADII[20])
 

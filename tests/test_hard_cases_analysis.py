@@ -12,7 +12,7 @@ import pytest
 from chaosmeas.analysis import analyse, minimum_samples
 from chaosmeas.analysis.correlation import correlation_sum
 from chaosmeas.analysis.delay import estimate_delay
-from chaosmeas.analysis.dimension import correlation_dimension, local_slopes
+from chaosmeas.analysis.dimension import correlation_dimension, correlation_slopes
 from chaosmeas.datasets import reference_systems as rs
 from chaosmeas.io import read_series
 
@@ -68,7 +68,7 @@ def test_radii_without_pairs_are_excluded_not_nan(henon_x):
     radii = np.geomspace(1e-9, 2.0, 80)
     cs = correlation_sum(henon_x, range(1, 6), 1, radii=radii)
     assert np.any(cs.counts[-1] == 0)
-    log_r, slopes = local_slopes(cs)
+    log_r, slopes = correlation_slopes(cs)
     assert np.all(np.isfinite(slopes))
     first_supported = radii[np.all(cs.counts > 0, axis=0)][0]
     assert log_r.min() > np.log(first_supported)

@@ -29,14 +29,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from chaosmeas.analysis.correlation import CorrelationSum
-from chaosmeas.errors import InputError
+from chaosmeas.analysis.fits import local_slopes, widest_plateau
 
-__all__ = ["DimensionEstimate", "ScalingRegion", "correlation_dimension", "local_slopes"]
+__all__ = [
+    "DimensionEstimate",
+    "ScalingRegion",
+    "correlation_dimension",
+    "correlation_slopes",
+    "eckmann_ruelle_bound",
+]
 
 
-def local_slopes(cs: CorrelationSum, window: int = 7) -> tuple[np.ndarray, np.ndarray]:
-    """Local slopes d log C_m / d log r, estimated by a least-squares line through each run
-    of ``window`` consecutive radii (window = 2: plain finite differences).
+def correlation_slopes(cs: CorrelationSum, window: int = 7) -> tuple[np.ndarray, np.ndarray]:
+    """Local slopes d log C_m / d log r (:func:`chaosmeas.analysis.fits.local_slopes`,
+    least-squares lines through runs of ``window`` consecutive radii).
 
     Only radii at which every dimension has at least one pair are used (the top dimension
     has the fewest pairs, so this is one contiguous range): log C is never taken of zero
@@ -44,31 +50,15 @@ def local_slopes(cs: CorrelationSum, window: int = 7) -> tuple[np.ndarray, np.nd
     at the centres of the windows, ``slopes`` of shape (M, R'). Both are empty when fewer
     than ``window`` radii have pairs.
     """
-    window = int(window)
-    if window < 2:
-        raise InputError(f"the local-slope window must span at least 2 radii, got {window}")
     log_r, log_c = _supported_logs(cs)
-    n = log_r.size - window + 1
-    if n < 1:
-        return np.empty(0), np.empty((cs.dimensions.size, 0))
-    # sliding-window least squares: slope = cov(log r, log C) / var(log r) in each window
-    kernel = np.ones(window) / window
-    mean_x = np.convolve(log_r, kernel, mode="valid")
-    mean_xx = np.convolve(log_r * log_r, kernel, mode="valid")
-    var_x = mean_xx - mean_x**2
-    slopes = np.empty((log_c.shape[0], n))
-    for a in range(log_c.shape[0]):
-        mean_y = np.convolve(log_c[a], kernel, mode="valid")
-        mean_xy = np.convolve(log_r * log_c[a], kernel, mode="valid")
-        slopes[a] = (mean_xy - mean_x * mean_y) / var_x
-    return mean_x, slopes
+    return local_slopes(log_r, log_c, window)
 
 
 def _supported_logs(cs: CorrelationSum) -> tuple[np.ndarray, np.ndarray]:
     """log r and log C_m(r) at the radii where every dimension has pairs."""
     positive = np.all(cs.counts > 0, axis=0)
     log_r = np.log(cs.radii[positive])
-    log_c = np.log(cs.counts[:, positive] / float(cs.n_pairs))
+    log_c = np.log(cs.C[:, positive])
     return log_r, log_c
 
 
@@ -93,7 +83,7 @@ class ScalingRegion:
     ``max_correlation`` (above, r approaches the attractor's diameter, where every slope
     falls towards zero and would trivially "agree"; measured region tops: C = 0.005 Hénon,
     0.1 Lorenz). A region must span at least a factor ``min_span`` in r to be reported.
-    ``window``: radii per local-slope fit (:func:`local_slopes`).
+    ``window``: radii per local-slope fit (:func:`correlation_slopes`).
     """
 
     tolerance: float = 0.15
@@ -129,31 +119,14 @@ class ScalingRegion:
         candidate &= np.all(top > 0, axis=0)
         if admissible is not None:
             candidate &= admissible
-        best, best_span = None, np.log(self.min_span) - 1e-12
-        n = log_r.size
-        for lo in range(n):
-            if not candidate[lo]:
-                continue
-            # grow the region while it stays admissible; min/max/sums are running values
-            s_min, s_max = np.inf, -np.inf
-            sums = np.zeros(k)
-            for hi in range(lo, n):
-                if not candidate[hi]:
-                    break
-                column = top[:, hi]
-                s_min = min(s_min, column.min())
-                s_max = max(s_max, column.max())
-                sums += column
-                count = hi - lo + 1
-                mean = sums.sum() / (k * count)
-                if s_max > mean * (1 + self.tolerance) or s_min < mean * (1 - self.tolerance):
-                    break
-                if k > 1 and weights @ (sums / count) > self.max_growth:
-                    continue
-                span = log_r[hi] - log_r[lo]
-                if span > best_span:
-                    best, best_span = (lo, hi), span
-        return best
+
+        def stopped_growing(lo: int, hi: int) -> bool:
+            return k == 1 or weights @ top[:, lo : hi + 1].mean(axis=1) <= self.max_growth
+
+        return widest_plateau(
+            log_r, top, rel_tol=self.tolerance, candidate=candidate, accept=stopped_growing,
+            min_span=float(np.log(self.min_span)),
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -189,18 +162,21 @@ def correlation_dimension(
     *,
     region: ScalingRegion | None = None,
     n_samples: int | None = None,
+    min_region_factor: float | None = None,
 ) -> DimensionEstimate:
     """Estimate D2 from correlation sums (Grassberger & Procaccia 1983) on the plateau of
     the local slopes found by ``region`` (default :class:`ScalingRegion`).
 
     ``n_samples`` (default: the number of delay vectors) is the record length used for the
     Eckmann & Ruelle (1992) bound D2 <= 2 log10 N, beyond which an estimate reflects the
-    record length rather than the attractor.
+    record length rather than the attractor. ``min_region_factor`` (default: the
+    verdict's, :class:`~chaosmeas.analysis.verdict.VerdictRules`) is the r_hi / r_lo below
+    which the estimate carries a "poorly constrained" warning.
     """
     region = ScalingRegion() if region is None else region
     dims = np.asarray(cs.dimensions)
     n_samples = cs.n_vectors if n_samples is None else int(n_samples)
-    log_r, slopes = local_slopes(cs, region.window)
+    log_r, slopes = correlation_slopes(cs, region.window)
     warnings: list[str] = []
     empty = np.full(dims.size, np.nan)
     if log_r.size == 0:
@@ -214,9 +190,9 @@ def correlation_dimension(
         )  # fmt: skip
 
     # the binding values in each window: fewest pairs at its low edge, largest C at its top
-    top_supported = cs.counts[-1, np.all(cs.counts > 0, axis=0)]
-    top_counts = top_supported[: log_r.size]
-    top_c = top_supported[region.window - 1 :] / float(cs.n_pairs)
+    supported = np.all(cs.counts > 0, axis=0)
+    top_counts = cs.counts[-1, supported][: log_r.size]
+    top_c = cs.C[-1, supported][region.window - 1 :]
     # counts above a reference-point subsample radius are estimates: no slope window may
     # reach them, so the scaling region always rests on exact counts (issue 3)
     admissible = None
@@ -259,12 +235,18 @@ def correlation_dimension(
             break
     saturated = embedding_dimension is not None
     r_lo, r_hi = float(np.exp(log_r[lo])), float(np.exp(log_r[hi]))
-    if r_hi / r_lo < 4.0:
+    if min_region_factor is None:
+        # the threshold is the verdict's (imported here: verdict.py imports this module)
+        from chaosmeas.analysis.verdict import VerdictRules
+
+        min_region_factor = VerdictRules().min_region_factor
+    if r_hi / r_lo < min_region_factor:
         warnings.append(
-            f"the scaling region spans only a factor {r_hi / r_lo:.1f} in r (< 4): "
+            f"the scaling region spans only a factor {r_hi / r_lo:.1f} in r "
+            f"(< {min_region_factor:g}): "
             "D2 is poorly constrained; a longer or less noisy record would help"
         )
-    bound = 2.0 * np.log10(max(n_samples, 1))
+    bound = eckmann_ruelle_bound(n_samples)
     if value > bound:
         warnings.append(
             f"D2 = {value:.2f} exceeds the Eckmann-Ruelle bound 2 log10 N = {bound:.2f} "
@@ -284,6 +266,12 @@ def correlation_dimension(
         growth_per_dimension=growth,
         warnings=tuple(warnings),
     )
+
+
+def eckmann_ruelle_bound(n_samples: int) -> float:
+    """Largest D2 a record of ``n_samples`` points can support, 2 log10 N (Eckmann &
+    Ruelle 1992, Physica D 56, 185): beyond it the estimate measures the record length."""
+    return 2.0 * float(np.log10(max(int(n_samples), 1)))
 
 
 def _growth(dims: np.ndarray, estimates: np.ndarray) -> float | None:

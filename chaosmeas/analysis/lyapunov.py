@@ -23,6 +23,7 @@ from numba import njit
 from scipy.spatial import cKDTree
 
 from chaosmeas.analysis.embedding import check_embedding_parameters, delay_embed
+from chaosmeas.analysis.fits import line_slope, local_slopes, widest_plateau
 from chaosmeas.errors import InputError
 
 # Reference points are cut into this many consecutive blocks of time; the spread of the
@@ -279,22 +280,6 @@ def unsaturated_length(divergence: Divergence, saturation_margin: float = SATURA
     return int(np.argmax(saturated)) if saturated.any() else curve.size
 
 
-def local_slopes(curve: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares slopes of ``curve`` over half-overlapping windows of ``window`` + 1
-    points; returns (window starts, slopes per sample)."""
-    step = max(1, window // 2)
-    starts = np.arange(0, curve.size - window, step)
-    k = np.arange(window + 1) - window / 2
-    segments = np.lib.stride_tricks.sliding_window_view(curve, window + 1)[starts]
-    slopes = segments @ k / (k @ k)
-    return starts, slopes
-
-
-def _line_slope(k: np.ndarray, s: np.ndarray) -> float:
-    kc = k - k.mean()
-    return float(kc @ (s - s.mean()) / (kc @ kc))
-
-
 def linear_region(
     divergence: Divergence,
     window: int,
@@ -320,26 +305,23 @@ def linear_region(
     # At most ~100 local slopes: the search below is quadratic in their number, and a
     # window of a fiftieth of the usable curve still resolves a bend.
     window = max(window, end // 50)
-    starts, slopes = local_slopes(curve[:end], window)
-    best = None
-    for a in range(slopes.size):
-        for b in range(slopes.size, a + min_windows - 1, -1):
-            if best is not None and b - a <= best[1] - best[0]:
-                break
-            s = slopes[a:b]
-            centre = np.median(s)
-            if np.all(np.abs(s - centre) <= rel_tol * abs(centre) + abs_tol / window):
-                best = (a, b)
-                break
+    # half-overlapping runs of window + 1 points
+    step = max(1, window // 2)
+    _, slopes = local_slopes(np.arange(end, dtype=float), curve[:end], window + 1, step)
+    starts = np.arange(slopes.size) * step
+    best = widest_plateau(
+        starts, slopes, rel_tol=rel_tol, abs_tol=abs_tol / window, centre="median",
+        min_points=min_windows,
+    )  # fmt: skip
     if best is None:
         return None
-    a, b = best
+    a, b = best[0], best[1] + 1
     start, stop = int(starts[a]), int(starts[b - 1] + window + 1)
     k = np.arange(start, stop, dtype=float)
-    slope = _line_slope(k, curve[start:stop])
+    slope = line_slope(k, curve[start:stop])
     block_slopes = np.array(
         [
-            _line_slope(k, blk[start:stop])
+            line_slope(k, blk[start:stop])
             for blk in divergence.block_log_divergence
             if np.all(np.isfinite(blk[start:stop]))
         ]

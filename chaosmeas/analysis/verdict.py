@@ -38,9 +38,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from chaosmeas.analysis.dimension import DimensionEstimate
+from chaosmeas.analysis.dimension import DimensionEstimate, eckmann_ruelle_bound
 from chaosmeas.analysis.spectrum import Spectrum
 from chaosmeas.analysis.surrogates import SurrogateTest
 
@@ -205,7 +203,7 @@ def decide(
         reasons.insert(1, f"D2 = {value:.2f} is 1 within its uncertainty: a closed orbit")
         return Verdict("regular", tuple(reasons))
 
-    bound = 2.0 * np.log10(n_samples)
+    bound = eckmann_ruelle_bound(n_samples)
     if value > bound:
         reasons.append(
             f"D2 = {value:.2f} exceeds 2 log10 N = {bound:.2f} (Eckmann-Ruelle): the record "
