@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy.spatial import cKDTree
 
 from chaosmeas.analysis.embedding import check_embedding_parameters, delay_embed
+from chaosmeas.analysis.neighbours import nearest_neighbours
 from chaosmeas.errors import InputError
 
 # Reference points are cut into this many consecutive blocks of time; the spread of the
@@ -183,28 +183,11 @@ def _prepare(x, dimension, delay, theiler, max_steps):
     return vectors, n_usable, int(theiler), int(max_steps)
 
 
-def _nearest_outside_window(tree: cKDTree, points: np.ndarray, theiler: int) -> np.ndarray:
-    """Index of each point's nearest neighbour j with |i - j| > theiler (-1 if none).
-
-    A KD-tree knows nothing of time, and on a densely sampled flow the nearest vectors are
-    a point's own temporal neighbours; so ask for k neighbours and double k for the points
-    whose k nearest all lie inside the window. k = 2 * theiler + 2 always suffices.
-    """
-    n = points.shape[0]
-    nearest = np.full(n, -1, dtype=np.int64)
-    todo = np.arange(n)
-    k = min(16, n)
-    while todo.size:
-        _, idx = tree.query(points[todo], k=k)
-        idx = idx.reshape(todo.size, k)
-        valid = (np.abs(idx - todo[:, None]) > theiler) & (idx < n)
-        found = valid.any(axis=1)
-        nearest[todo[found]] = idx[found, np.argmax(valid[found], axis=1)]
-        todo = todo[~found]
-        if k >= min(2 * theiler + 2, n):
-            break
-        k = min(2 * k, 2 * theiler + 2, n)
-    return nearest
+def _nearest_outside_window(points: np.ndarray, theiler: int) -> np.ndarray:
+    """Index of each point's nearest neighbour j (Euclidean) with |i - j| > theiler, -1 if
+    none: the shared search of :mod:`chaosmeas.analysis.neighbours`."""
+    found = nearest_neighbours(points, 1, theiler=theiler, norm="euclidean")
+    return found.indices[:, 0]
 
 
 def rosenstein_divergence(
@@ -214,7 +197,7 @@ def rosenstein_divergence(
     nearest neighbour outside the Theiler window |i - j| <= theiler, followed for k steps."""
     vectors, n_usable, theiler, max_steps = _prepare(x, dimension, delay, theiler, max_steps)
     points = vectors[:n_usable]
-    nearest = _nearest_outside_window(cKDTree(points), points, theiler)
+    nearest = _nearest_outside_window(points, theiler)
     references = np.flatnonzero(nearest >= 0)
     blocks = (references * N_BLOCKS) // n_usable
     sums, counts = _accumulate_pair_divergence(
@@ -246,18 +229,16 @@ def kantz_divergence(
     if not radius > 0:
         raise InputError(f"Kantz radius must be positive, got {radius!r}")
     points = vectors[:n_usable]
-    tree = cKDTree(points)
     candidates = np.unique(np.linspace(0, n_usable - 1, min(n_references, n_usable)).astype(int))
-    k = min(max_neighbours + 2 * theiler + 1, n_usable)
-    _, idx = tree.query(points[candidates], k=k, distance_upper_bound=radius)
-    keep = (idx < n_usable) & (np.abs(idx - candidates[:, None]) > theiler)
-    # The nearest max_neighbours valid ones: query results are sorted by distance.
-    keep &= np.cumsum(keep, axis=1) <= max_neighbours
-    n_found = keep.sum(axis=1)
+    ball = nearest_neighbours(
+        points, max_neighbours, theiler=theiler, queries=candidates, radius=radius, norm="euclidean"
+    )
+    # CSR form of the neighbourhoods: rows are sorted by distance, -1 pads the missing
+    n_found = ball.found
     has = n_found > 0
     references = candidates[has]
     offsets = np.concatenate([[0], np.cumsum(n_found[has])]).astype(np.int64)
-    neighbours = idx[has][keep[has]].astype(np.int64)
+    neighbours = ball.indices[has][ball.indices[has] >= 0].astype(np.int64)
     blocks = (references * N_BLOCKS) // n_usable
     sums, counts = _accumulate_ball_divergence(
         vectors, references, offsets, neighbours, blocks, N_BLOCKS, max_steps
