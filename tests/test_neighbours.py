@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from chaosmeas.analysis import neighbours
 from chaosmeas.analysis.neighbours import nearest_neighbours
 from chaosmeas.errors import InputError
 
@@ -66,3 +67,16 @@ def test_bad_arguments_are_refused_with_a_message():
         nearest_neighbours(np.zeros((5, 1)), norm="taxicab")
     with pytest.raises(InputError, match="at least 2 vectors"):
         nearest_neighbours(np.zeros((1, 1)))
+
+
+def test_bounded_tree_queries_give_the_same_neighbours(monkeypatch):
+    # a wide window on a flow makes the candidate lists long: the search splits its tree
+    # queries into chunks of rows and must not lose or duplicate any of them
+    rng = np.random.default_rng(5)
+    points = np.cumsum(rng.normal(size=(300, 2)), axis=0)
+    whole = nearest_neighbours(points, 3, theiler=30)
+    monkeypatch.setattr(neighbours, "MAX_CANDIDATES", 50)
+    chunked = nearest_neighbours(points, 3, theiler=30)
+    np.testing.assert_array_equal(chunked.distances, whole.distances)
+    _, bd = _brute(points, 3, 30, None, np.inf)
+    np.testing.assert_allclose(chunked.distances, bd, rtol=1e-12)

@@ -36,6 +36,7 @@ from numba import njit, prange, types
 from numba.extending import intrinsic
 
 from chaosmeas.analysis.embedding import check_embedding_parameters, delay_embed
+from chaosmeas.analysis.neighbours import nearest_neighbours
 from chaosmeas.errors import InputError
 
 NORMS = ("max", "euclidean")
@@ -245,31 +246,6 @@ def _reference_histogram(Y, order, radii, theiler, euclidean, table, base, shift
                   hist, blk * max_m)  # fmt: skip
 
 
-@njit(cache=True, parallel=True)
-def _nearest_neighbour_distances(x, n_vectors, delay, m, theiler, euclidean, refs):
-    """Distance from each reference vector to its nearest neighbour outside the window."""
-    out = np.empty(refs.size)
-    for a in prange(refs.size):
-        i = refs[a]
-        best = np.inf
-        for j in range(n_vectors):
-            if abs(j - i) <= theiler:
-                continue
-            acc = 0.0
-            for k in range(m):
-                diff = abs(x[i + k * delay] - x[j + k * delay])
-                if euclidean:
-                    acc += diff * diff
-                elif diff > acc:
-                    acc = diff
-                if acc >= best:
-                    break
-            if acc < best:
-                best = acc
-        out[a] = np.sqrt(best) if euclidean else best
-    return out
-
-
 # ---------------------------------------------------------------------------------------
 # input checks
 
@@ -372,7 +348,8 @@ def default_radii(
         rng = np.random.default_rng(seed)
         n_ref = min(n_vectors, 500)
         refs = np.sort(rng.choice(n_vectors, size=n_ref, replace=False)).astype(np.int64)
-        nn = _nearest_neighbour_distances(x, n_vectors, delay, dimension, theiler, euclidean, refs)
+        nearest = nearest_neighbours(vectors, 1, theiler=theiler, queries=refs, norm=norm)
+        nn = nearest.distances[:, 0]
         # distances at the level of float64 round-off of the data are zero distances: an
         # exactly periodic signal repeats its points up to ~1e-15, and radii there would
         # measure the rounding, not the attractor (a spurious "plateau")

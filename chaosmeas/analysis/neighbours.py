@@ -22,6 +22,9 @@ from chaosmeas.errors import InputError
 
 __all__ = ["Neighbours", "minkowski_p", "nearest_neighbours", "neighbour_tree"]
 
+# candidate (index, distance) entries requested from the tree in one call: ~64 MB
+MAX_CANDIDATES = 1 << 22
+
 
 @dataclass(frozen=True)
 class Neighbours:
@@ -94,19 +97,19 @@ def nearest_neighbours(
     distances = np.full((queries.size, k), np.inf)
     # at most 2 * theiler + 1 candidates (the query and its window) can be inadmissible
     k_max = min(k + 2 * theiler + 1, n)
-    todo = np.arange(queries.size)
-    k_query = min(k + 1 + min(theiler, 15), k_max)
-    while todo.size:
+
+    def search(todo: np.ndarray, k_query: int) -> np.ndarray:
+        """Ask the tree for ``k_query`` candidates of the query rows ``todo``; fill the
+        finished rows in place and return the unfinished ones."""
         dist, idx = tree.query(points[queries[todo]], k=k_query, p=p, distance_upper_bound=bound)
         dist = dist.reshape(todo.size, k_query)
         idx = idx.reshape(todo.size, k_query)
         valid = (idx < n) & (np.abs(idx - queries[todo, None]) > theiler)
-        n_valid = valid.sum(axis=1)
         # a row is finished when it has k admissible neighbours, when the tree ran out of
         # points within the radius (a missing entry, idx == n), or when no larger query
         # could add any
         exhausted = np.any(idx >= n, axis=1) | (k_query >= k_max)
-        done = (n_valid >= k) | exhausted
+        done = (valid.sum(axis=1) >= k) | exhausted
         rows = todo[done]
         if rows.size:
             keep = valid[done] & (np.cumsum(valid[done], axis=1) <= k)
@@ -114,6 +117,14 @@ def nearest_neighbours(
             r, c = np.nonzero(keep)
             indices[rows[r], col[r, c]] = idx[done][r, c]
             distances[rows[r], col[r, c]] = dist[done][r, c]
-        todo = todo[~done]
+        return todo[~done]
+
+    todo = np.arange(queries.size)
+    k_query = min(k + 1 + min(theiler, 15), k_max)
+    while todo.size:
+        # rows per tree query bounded, so that a wide window (k_query in the 10^4) never
+        # asks for gigabytes of candidate lists at once
+        n_calls = -(-todo.size * k_query // MAX_CANDIDATES)
+        todo = np.concatenate([search(rows, k_query) for rows in np.array_split(todo, n_calls)])
         k_query = min(2 * k_query, k_max)
     return Neighbours(queries, indices, distances)
