@@ -39,7 +39,7 @@ from chaosmeas.sim.models.friction import (
     PAPER_LAW_II,
     friction_coefficient,
 )
-from chaosmeas.sim.models.paper import StickSlipModel, model_a, model_b, violin_model
+from chaosmeas.sim.models.paper import StickSlipModel, violin_model
 from chaosmeas.sim.observe import stick_intervals
 from chaosmeas.sim.period import default_period_tolerance, detect_period
 from chaosmeas.sim.scene import load_scene
@@ -55,18 +55,21 @@ DPI = 100
 DEFAULT = IntegratorOptions(rtol=1e-10, atol=1e-12, event_tol=1e-12)
 TIGHT = IntegratorOptions(rtol=1e-12, atol=1e-14, event_tol=1e-13)
 
-MODEL_A_Y0 = (0.0, 1.0)  # x1(0) = 0, x2(0) = 1.0 m/s (section 3)
-MODEL_B_Y0 = (0.0, 1.0, 0.0, 1.0)
+# the paper's parameter sets are written once, in the bundled scenes model_a / model_b
+MODEL_A_Y0 = tuple(map(float, load_scene("model_a").y0))  # x1(0) = 0, x2(0) = 1.0 m/s (section 3)
+MODEL_B_Y0 = tuple(map(float, load_scene("model_b").y0))
 
 
 def paper_model_a(eta: float) -> StickSlipModel:
-    """Model A with the paper's defaults (v0 = 1, F_N/c = 10, u0 = 0.5, omega0 = 1)."""
-    return model_a(1.0, 10.0, 1.0, PAPER_LAW_II, u0=0.5, eta=eta)
+    """Model A with the paper's defaults (scene model_a: v0 = 1, F_N/c = 10, u0 = 0.5,
+    omega0 = 1), forced at ``eta``."""
+    return load_scene("model_a").with_overrides({"excitation.eta": eta}).build_model()
 
 
 def paper_model_b(D: float) -> StickSlipModel:
-    """Model B with the paper's defaults (kappa = 2, gamma = 2.5, delta = 1, F_N/c2 = 20)."""
-    return model_b(1.0, 20.0, 20.0, 2.0, 2.5, 1.0, D, 1.0, PAPER_LAW_II)
+    """Model B with the paper's defaults (scene model_b: kappa = 2, gamma = 2.5, delta = 1,
+    F_N/c2 = 20), damped by ``D``."""
+    return load_scene("model_b").with_overrides({"parameters.D": D}).build_model()
 
 
 class Context:

@@ -7,25 +7,10 @@ from scipy.io import wavfile
 
 from chaosmeas.cli import main
 
-MISSPELT = """\
-model = "A"
-[friction]
-law = "II"
-mu0 = 0.4
-mu1 = 0.1
-lambda = 1.42
-alpha = 0.01
-[parameters]
-v0 = 1.0
-FN_over_c = 10.0
-omega0 = 1.0
-[excitation]
-u0 = 0.5
-etta = 2.1
-[initial]
-x1 = 0.0
-x2 = 1.0
-"""
+
+def _table(path):
+    """A CSV of chaosmeas: ``# key: value`` comment lines, then a header and the rows."""
+    return pd.read_csv(path, comment="#")
 
 
 def _run(argv, capsys):
@@ -40,7 +25,7 @@ def test_simulate_model_a_csv_respects_the_stick_line(tmp_path, capsys):
         ["simulate", "model_a", "--duration", "60", "--rate", "10", "--out", str(out)], capsys
     )
     assert code == 0
-    run = pd.read_csv(out)
+    run = _table(out)
     assert list(run.columns) == ["t", "x1", "x2"]
     assert len(run) == 601
     assert np.allclose(np.diff(run["t"]), 0.1, rtol=0, atol=1e-9)
@@ -63,7 +48,7 @@ def test_set_reaches_the_model_law_one_circle(tmp_path, capsys):
     argv = ["simulate", "fig3c_law1_violin", "--set", "mu=0.3", "--duration", "40"]
     code, _, _ = _run([*argv, "--rate", "200", "--out", str(out)], capsys)
     assert code == 0
-    run = pd.read_csv(out)
+    run = _table(out)
     radius = np.sqrt(2.0)
     # samples every 5 ms miss the exact extreme by at most R (1 - cos(omega dt / 2))
     assert run["x1"].max() == pytest.approx(radius, abs=1e-5)
@@ -80,7 +65,7 @@ def test_simulate_model_b_has_four_columns(tmp_path, capsys):
         ["simulate", "model_b", "--duration", "30", "--rate", "5", "--out", str(out)], capsys
     )
     assert code == 0
-    run = pd.read_csv(out)
+    run = _table(out)
     assert list(run.columns) == ["t", "x1", "x2", "x3", "x4"]
     assert len(run) == 151
     # both masses ride on the belt at most at belt speed while stuck; the fast slip back
@@ -88,19 +73,21 @@ def test_simulate_model_b_has_four_columns(tmp_path, capsys):
     assert run[["x2", "x4"]].to_numpy().max() <= 1.0 + 1e-9
 
 
-def test_wav_is_the_normalised_displacement(tmp_path, capsys):
+def test_wav_is_the_displacement_as_16_bit_pcm(tmp_path, capsys):
+    """One WAV format for every command (chaosmeas.io.write): int16, mean removed, peak
+    at 90 % of full scale, so the samples are x1 to within half a count."""
     csv, wav = tmp_path / "run.csv", tmp_path / "run.wav"
     base = ["simulate", "model_a", "--duration", "50", "--rate", "20"]
     assert _run([*base, "--out", str(csv)], capsys)[0] == 0
     code, text, _ = _run([*base, "--out", str(wav)], capsys)
     assert code == 0
     rate, audio = wavfile.read(wav)
-    assert rate == 20 and audio.dtype == np.float32
-    x1 = pd.read_csv(csv)["x1"].to_numpy()
+    assert rate == 20 and audio.dtype == np.int16
+    x1 = _table(csv)["x1"].to_numpy()
     assert audio.size == x1.size
-    assert np.max(np.abs(audio)) == pytest.approx(1.0, abs=1e-6)
-    expected = (x1 - x1.mean()) / np.max(np.abs(x1 - x1.mean()))
-    assert np.allclose(audio, expected, atol=1e-6)
+    assert np.max(np.abs(audio)) == round(0.9 * 32767)
+    expected = (x1 - x1.mean()) / np.max(np.abs(x1 - x1.mean())) * 0.9 * 32767
+    assert np.max(np.abs(audio - expected)) <= 0.5 + 1e-9
     assert "no [measurement]" in text
 
 
@@ -129,10 +116,10 @@ def test_bifurcation_model_a_rows_and_bound(tmp_path, capsys):
     argv += ["--transient", "20", "--points", "12", "--out", str(out), "--plot", str(png)]
     code, text, _ = _run(argv, capsys)
     assert code == 0
-    points = pd.read_csv(out)
-    assert list(points.columns) == ["param", "x1", "x2"]
+    points = _table(out)
+    assert list(points.columns) == ["eta", "x1", "x2"]
     assert len(points) == 3 * 12
-    assert np.allclose(sorted(set(points["param"])), [2.05, 2.10, 2.15])
+    assert np.allclose(sorted(set(points["eta"])), [2.05, 2.10, 2.15])
     assert points["x2"].max() <= 1.0 + 1e-9
     assert png.stat().st_size > 0
     assert "3 values" in text
@@ -145,13 +132,13 @@ def test_bifurcation_model_a_matches_simulate_sections(tmp_path, capsys):
     argv = ["bifurcation", "model_a", "--param", "excitation.eta", "--values", "2.1"]
     code, _, _ = _run([*argv, "--transient", "3", "--points", "2", "--out", str(out)], capsys)
     assert code == 0
-    first = pd.read_csv(out).iloc[0]
+    first = _table(out).iloc[0]
     period = 2 * np.pi / 2.1
     run = tmp_path / "run.csv"
     # sample exactly at t = 3 periods (the rate puts a grid point there)
     argv = ["simulate", "model_a", "--duration", f"{3 * period!r}", "--rate", f"{1 / period!r}"]
     assert _run([*argv, "--out", str(run)], capsys)[0] == 0
-    last = pd.read_csv(run).iloc[-1]
+    last = _table(run).iloc[-1]
     assert last["t"] == pytest.approx(3 * period, rel=1e-12)
     assert last["x1"] == pytest.approx(first["x1"], abs=1e-8)
     assert last["x2"] == pytest.approx(first["x2"], abs=1e-8)
@@ -162,8 +149,8 @@ def test_bifurcation_model_b_over_damping(tmp_path, capsys):
     argv = ["bifurcation", "model_b", "--param", "D", "--values", "0.1,1.5"]
     code, _, _ = _run([*argv, "--transient", "5", "--points", "6", "--out", str(out)], capsys)
     assert code == 0
-    points = pd.read_csv(out)
-    assert list(points.columns) == ["param", "x1", "x2", "x3", "x4"]
+    points = _table(out)
+    assert list(points.columns) == ["D", "x1", "x2", "x3", "x4"]
     assert len(points) == 12
     # the event section is mass 2's breakaway: there mass 2 is exactly at belt speed
     assert np.allclose(points["x4"], 1.0, atol=1e-9)
@@ -181,7 +168,7 @@ def test_transient_counts_periods_or_crossings(scene, param, value, tmp_path, ca
         argv = ["bifurcation", scene, "--param", param, "--values", value, "--out", str(out)]
         argv += ["--transient", transient, "--points", str(points)]
         assert _run(argv, capsys)[0] == 0
-        tables.append(pd.read_csv(out).to_numpy())
+        tables.append(_table(out).to_numpy())
     assert np.allclose(tables[1], tables[0][3:], rtol=0, atol=1e-9)
 
 
@@ -218,9 +205,9 @@ def test_bad_options_exit_2_with_one_line(argv, message, capsys, tmp_path, monke
     assert not any(tmp_path.iterdir())
 
 
-def test_bad_scene_file_exits_2_naming_the_key(tmp_path, capsys):
+def test_bad_scene_file_exits_2_naming_the_key(tmp_path, capsys, model_a_toml, edit):
     scene = tmp_path / "bad.toml"
-    scene.write_text(MISSPELT)
+    scene.write_text(edit(model_a_toml, "eta = 2.1", "etta = 2.1"))
     code, _, err = _run(["simulate", str(scene)], capsys)
     assert code == 2
     assert "bad.toml" in err and "'etta'" in err and "did you mean 'eta'" in err
@@ -267,7 +254,7 @@ def test_beam_scene_without_measurement_records_the_bare_states(tmp_path, capsys
     out = tmp_path / "run.csv"
     argv = ["simulate", str(path), "--duration", "0.2", "--rate", "2000", "--out", str(out)]
     assert _run(argv, capsys)[0] == 0
-    run = pd.read_csv(out)
+    run = _table(out)
     scene = loads_scene(bare)
     assert scene.measurement is None
     assert list(run.columns) == ["t", *scene.state_names]

@@ -6,7 +6,8 @@ import pytest
 from chaosmeas.errors import SceneError
 from chaosmeas.sim.engine import _rhs, _stuck_mask, kernel_model
 from chaosmeas.sim.models.friction import PAPER_LAW_II, LawI, friction_derivative
-from chaosmeas.sim.models.paper import model_a, model_b, replace_parameter, violin_model
+from chaosmeas.sim.models.paper import model_a, model_b, violin_model
+from chaosmeas.sim.models.registry import replace_parameter
 
 
 def _vector_field(model, y, modes, t=0.0):

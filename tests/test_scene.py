@@ -6,6 +6,7 @@ import re
 
 import numpy as np
 import pytest
+from conftest import bundled_scene_text
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -13,74 +14,9 @@ from chaosmeas.errors import InputError, SceneError
 from chaosmeas.sim.measurement import LowPass, Quantisation, Sampling, WhiteNoise
 from chaosmeas.sim.scene import bundled_scenes, load_scene, loads_scene, parse_assignment
 
-# the model-A example of issue 2, verbatim
-MODEL_A = """\
-model = "A"
-[friction]
-law = "II"
-mu0 = 0.4
-mu1 = 0.1
-lambda = 1.42
-alpha = 0.01
-[parameters]
-v0 = 1.0
-FN_over_c = 10.0
-omega0 = 1.0
-[excitation]
-u0 = 0.5
-eta = 2.1
-[initial]
-x1 = 0.0
-x2 = 1.0
-"""
 
-MODEL_B = """\
-model = "B"
-[friction]
-law = "II"
-mu0 = 0.4
-mu1 = 0.1
-lambda = 1.42
-alpha = 0.01
-[parameters]
-v0 = 1.0
-FN1_over_c2 = 20.0
-FN2_over_c2 = 20.0
-kappa = 2.0
-gamma = 2.5
-delta = 1.0
-D = 0.1
-omega2 = 1.0
-[initial]
-x1 = 0.0
-x2 = 1.0
-x3 = 0.0
-x4 = 1.0
-"""
-
-VIOLIN = """\
-model = "violin"
-[friction]
-law = "I"
-mu0 = 0.4
-mu = 0.23
-[parameters]
-v0 = 1.0
-FN_over_c = 10.0
-omega0 = 1.0
-[initial]
-x1 = 0.0
-x2 = 1.0
-"""
-
-
-def _edit(text, old, new):
-    assert old in text
-    return text.replace(old, new, 1)
-
-
-def test_issue_example_is_model_a_with_forcing():
-    scene = loads_scene(MODEL_A)
+def test_issue_example_is_model_a_with_forcing(model_a_toml):
+    scene = loads_scene(model_a_toml)
     assert scene.model_name == "A" and scene.is_forced
     model = scene.build_model()
     assert model.forced and model.eta == 2.1
@@ -92,8 +28,8 @@ def test_issue_example_is_model_a_with_forcing():
     assert scene.simulation.section_phase is not None and scene.simulation.section_mass is None
 
 
-def test_model_b_scene_builds_two_masses_with_its_damping():
-    scene = loads_scene(MODEL_B)
+def test_model_b_scene_builds_two_masses_with_its_damping(model_b_toml):
+    scene = loads_scene(model_b_toml)
     model = scene.build_model()
     assert model.n_dof == 2 and not model.forced
     assert scene.state_names == ("x1", "x2", "x3", "x4")
@@ -103,18 +39,18 @@ def test_model_b_scene_builds_two_masses_with_its_damping():
     assert scene.simulation.section_mass == 2 and scene.simulation.section_phase is None
 
 
-def test_without_excitation_or_damping_nothing_is_added():
-    scene = loads_scene(_edit(MODEL_A, "[excitation]\nu0 = 0.5\neta = 2.1\n", ""))
+def test_without_excitation_or_damping_nothing_is_added(model_a_toml, violin_toml, edit):
+    scene = loads_scene(edit(model_a_toml, "[excitation]\nu0 = 0.5\neta = 2.1\n", ""))
     model = scene.build_model()
     assert not scene.is_forced
     assert model.forcing is None and model.eta is None
     assert np.all(model.damping == 0.0)
-    violin = loads_scene(VIOLIN).build_model()
+    violin = loads_scene(violin_toml).build_model()
     assert violin.forcing is None and np.all(violin.damping == 0.0)
 
 
-def test_damping_table_switches_on_viscous_damping():
-    scene = loads_scene(VIOLIN + "[damping]\nratio = 0.05\n")
+def test_damping_table_switches_on_viscous_damping(violin_toml):
+    scene = loads_scene(violin_toml + "[damping]\nratio = 0.05\n")
     assert scene.build_model().damping[0, 0] == pytest.approx(0.1)
 
 
@@ -169,17 +105,17 @@ def test_fig3d_scene_is_on_the_falling_branch_at_the_belt_speed():
     assert slope < 0
 
 
-def test_load_scene_from_a_path(tmp_path):
+def test_load_scene_from_a_path(tmp_path, model_a_toml):
     path = tmp_path / "mine.toml"
-    path.write_text(MODEL_A)
+    path.write_text(model_a_toml)
     scene = load_scene(path)
     assert scene.source == str(path)
     assert load_scene(str(path)).tables == scene.tables
 
 
 # ---- overrides ------------------------------------------------------------------------
-def test_overrides_by_bare_and_dotted_name():
-    scene = loads_scene(MODEL_A)
+def test_overrides_by_bare_and_dotted_name(model_a_toml):
+    scene = loads_scene(model_a_toml)
     new = scene.with_overrides({"eta": 2.2, "excitation.u0": 0.3, "lambda": 2.0})
     assert new.build_model().eta == 2.2
     assert new.tables["excitation"]["u0"] == 0.3
@@ -190,42 +126,42 @@ def test_overrides_by_bare_and_dotted_name():
     assert scene.value("FN_over_c") == 10.0
 
 
-def test_overrides_are_validated_like_the_file():
-    scene = loads_scene(MODEL_A)
+def test_overrides_are_validated_like_the_file(model_a_toml):
+    scene = loads_scene(model_a_toml)
     with pytest.raises(SceneError, match=r"excitation\.eta"):
         scene.with_overrides({"eta": -1.0})
     with pytest.raises(SceneError, match="below the kinetic level"):
         scene.with_overrides({"mu0": 0.05})
 
 
-def test_override_of_a_name_the_model_lacks_names_it():
+def test_override_of_a_name_the_model_lacks_names_it(model_a_toml, model_b_toml):
     with pytest.raises(SceneError, match="no parameter 'D'"):
-        loads_scene(MODEL_A).with_overrides({"D": 0.1})
+        loads_scene(model_a_toml).with_overrides({"D": 0.1})
     with pytest.raises(SceneError, match="did you mean 'eta'"):
-        loads_scene(MODEL_A).with_overrides({"etta": 2.0})
+        loads_scene(model_a_toml).with_overrides({"etta": 2.0})
     # model B has no excitation at all
     with pytest.raises(SceneError, match="excitation"):
-        loads_scene(MODEL_B).with_overrides({"excitation.eta": 2.0})
+        loads_scene(model_b_toml).with_overrides({"excitation.eta": 2.0})
 
 
-def test_override_may_add_an_accepted_table_but_not_half_of_one():
-    autonomous = loads_scene(VIOLIN.replace('"violin"', '"A"'))
+def test_override_may_add_an_accepted_table_but_not_half_of_one(violin_toml):
+    autonomous = loads_scene(violin_toml.replace('"violin"', '"A"'))
     damped = autonomous.with_overrides({"damping.ratio": 0.02})
     assert damped.build_model().damping[0, 0] == pytest.approx(0.04)
     with pytest.raises(SceneError, match="missing key 'u0'"):
         autonomous.with_overrides({"eta": 2.0})
 
 
-def test_ambiguous_bare_name_asks_for_the_table():
-    scene = loads_scene(MODEL_A + "[simulation]\nsample_rate = 20.0\n")
+def test_ambiguous_bare_name_asks_for_the_table(model_a_toml):
+    scene = loads_scene(model_a_toml + "[simulation]\nsample_rate = 20.0\n")
     rate_in_two_places = loads_scene(
-        MODEL_A
+        model_a_toml
         + "[simulation]\nsample_rate = 40.0\n[measurement]\nquantity = 'x1'\n"
         + "[[measurement.chain]]\neffect = 'sampling'\nrate = 10.0\n"
     )
     assert scene.with_overrides({"sample_rate": 50.0}).simulation.sample_rate == 50.0
     assert rate_in_two_places.resolve("sample_rate") == "simulation.sample_rate"
-    both = loads_scene(MODEL_A + "[integrator]\nrtol = 1e-9\n")
+    both = loads_scene(model_a_toml + "[integrator]\nrtol = 1e-9\n")
     assert both.with_overrides({"rtol": 1e-8}).integrator["rtol"] == 1e-8
 
 
@@ -261,9 +197,9 @@ def test_parse_assignment_reads_toml_values():
         ("v0 = 1.0", "v0 = 1.0\n[parameters.sub]\nk = 1", r"unknown key 'sub' in \[parameters\]"),
     ],
 )
-def test_bad_model_a_scenes_name_the_key(old, new, message):
+def test_bad_model_a_scenes_name_the_key(old, new, message, model_a_toml, edit):
     with pytest.raises(SceneError, match=message):
-        loads_scene(_edit(MODEL_A, old, new))
+        loads_scene(edit(model_a_toml, old, new))
 
 
 @pytest.mark.parametrize(
@@ -277,35 +213,37 @@ def test_bad_model_a_scenes_name_the_key(old, new, message):
         ("D = 0.1\n", "", r"missing key 'D'"),
     ],
 )
-def test_bad_model_b_scenes_name_the_key(old, new, message):
+def test_bad_model_b_scenes_name_the_key(old, new, message, model_b_toml, edit):
     with pytest.raises(SceneError, match=message):
-        loads_scene(_edit(MODEL_B, old, new))
+        loads_scene(edit(model_b_toml, old, new))
 
 
-def test_tables_a_model_does_not_have_are_refused_with_the_reason():
+def test_tables_a_model_does_not_have_are_refused_with_the_reason(model_b_toml, violin_toml):
     with pytest.raises(SceneError, match='model = "A"'):
-        loads_scene(VIOLIN + "[excitation]\nu0 = 0.5\neta = 2.0\n")
+        loads_scene(violin_toml + "[excitation]\nu0 = 0.5\neta = 2.0\n")
     with pytest.raises(SceneError, match="parameter D"):
-        loads_scene(MODEL_B + "[damping]\nratio = 0.1\n")
+        loads_scene(model_b_toml + "[damping]\nratio = 0.1\n")
     with pytest.raises(SceneError, match=r"damping\.ratio"):
-        loads_scene(VIOLIN + "[damping]\nratio = -0.1\n")
+        loads_scene(violin_toml + "[damping]\nratio = -0.1\n")
     with pytest.raises(SceneError, match=r"missing table \[friction\]"):
         loads_scene(
-            VIOLIN.split("[friction]")[0] + "[parameters]" + VIOLIN.split("[parameters]")[1]
+            violin_toml.split("[friction]")[0]
+            + "[parameters]"
+            + violin_toml.split("[parameters]")[1]
         )
 
 
-def test_section_settings_must_fit_the_scene():
+def test_section_settings_must_fit_the_scene(model_a_toml, model_b_toml, violin_toml):
     with pytest.raises(SceneError, match="section_phase"):
-        loads_scene(VIOLIN + "[simulation]\nsection_phase = 0.5\n")
+        loads_scene(violin_toml + "[simulation]\nsection_phase = 0.5\n")
     with pytest.raises(SceneError, match="section_mass"):
-        loads_scene(MODEL_A + "[simulation]\nsection_mass = 1\n")
+        loads_scene(model_a_toml + "[simulation]\nsection_mass = 1\n")
     with pytest.raises(SceneError, match="masses 1 and 2"):
-        loads_scene(MODEL_B + "[simulation]\nsection_mass = 3\n")
+        loads_scene(model_b_toml + "[simulation]\nsection_mass = 3\n")
 
 
-def test_numerical_defaults_only_and_documented_units():
-    scene = loads_scene(MODEL_A)
+def test_numerical_defaults_only_and_documented_units(model_a_toml):
+    scene = loads_scene(model_a_toml)
     # 50 natural periods of the non-dimensional time tau, in which the period is 2 pi
     assert scene.simulation.duration == pytest.approx(50 * 2 * math.pi)
     assert scene.simulation.transient == 0.0
@@ -327,9 +265,9 @@ def test_not_toml_and_not_found(tmp_path):
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root reads everything")
-def test_unreadable_scene(tmp_path):
+def test_unreadable_scene(tmp_path, model_a_toml):
     path = tmp_path / "locked.toml"
-    path.write_text(MODEL_A)
+    path.write_text(model_a_toml)
     path.chmod(0)
     with pytest.raises(SceneError, match="not readable"):
         load_scene(path)
@@ -358,8 +296,8 @@ step = 7.91e-8
 """
 
 
-def test_measurement_chain_keeps_the_listed_order():
-    chain = loads_scene(MODEL_A + CHAIN).measurement
+def test_measurement_chain_keeps_the_listed_order(model_a_toml):
+    chain = loads_scene(model_a_toml + CHAIN).measurement
     assert chain.quantity == "x1"
     assert chain.effects == (
         LowPass(cutoff=5.0, order=4),
@@ -383,23 +321,23 @@ def test_measurement_chain_keeps_the_listed_order():
         ("step = 7.91e-8", "stp = 7.91e-8", r"did you mean 'step'"),
     ],
 )
-def test_bad_measurement_chains_name_the_entry(old, new, message):
+def test_bad_measurement_chains_name_the_entry(old, new, message, model_a_toml, edit):
     with pytest.raises(SceneError, match=message):
-        loads_scene(MODEL_A + _edit(CHAIN, old, new))
+        loads_scene(model_a_toml + edit(CHAIN, old, new))
 
 
-def test_lowpass_after_sampling_is_checked_against_the_new_rate():
+def test_lowpass_after_sampling_is_checked_against_the_new_rate(model_a_toml):
     chain = CHAIN.replace("cutoff = 5.0", "cutoff = 12.0")
     # moving the filter behind the 20 Hz sampling puts 12 Hz above the Nyquist frequency
     lowpass_block = '[[measurement.chain]]\neffect = "lowpass"\ncutoff = 12.0\norder = 4\n'
     reordered = chain.replace(lowpass_block, "") + lowpass_block
-    loads_scene(MODEL_A + chain)
+    loads_scene(model_a_toml + chain)
     with pytest.raises(SceneError, match=r"chain\[4\].*Nyquist frequency 10"):
-        loads_scene(MODEL_A + reordered)
+        loads_scene(model_a_toml + reordered)
 
 
 # ---- fuzz: the parser either builds a scene or raises SceneError ------------------------
-_lines = MODEL_A.splitlines()
+_lines = bundled_scene_text("model_a").splitlines()
 
 
 @settings(max_examples=150, deadline=None)
@@ -504,7 +442,7 @@ def test_a_spot_off_the_structure_is_refused_when_resolved():
         loads_scene(plate).observable()
 
 
-def test_model_a_offers_no_deflection():
-    text = MODEL_A + '[measurement]\nquantity = "deflection"\n'
+def test_model_a_offers_no_deflection(model_a_toml):
+    text = model_a_toml + '[measurement]\nquantity = "deflection"\n'
     with pytest.raises(SceneError, match=r"measurable: x1, x2"):
         loads_scene(text)

@@ -10,23 +10,9 @@ from hypothesis import given, settings
 
 from chaosmeas.errors import SceneError
 from chaosmeas.sim.models.friction import PAPER_LAW_II
-from chaosmeas.sim.models.paper import model_a, model_b, replace_parameter
+from chaosmeas.sim.models.paper import model_a, model_b
+from chaosmeas.sim.models.registry import replace_parameter
 from chaosmeas.sim.scene import load_scene, loads_scene
-
-VIOLIN_I = """
-model = "violin"
-[friction]
-law = "I"
-mu0 = 0.4
-mu = 0.23
-[parameters]
-v0 = 1.0
-FN_over_c = 10.0
-omega0 = 1.0
-[initial]
-x1 = 0.0
-x2 = 1.0
-"""
 
 
 @pytest.mark.parametrize(
@@ -51,10 +37,10 @@ x2 = 1.0
         ("x2 = 1.0", "x2 = 1.0\n[damping]\nratio = -0.05", r"damping\.ratio = -0\.05"),
     ],
 )
-def test_violin_law_i_refusals_name_the_key(old, new, message):
-    assert old in VIOLIN_I
+def test_violin_law_i_refusals_name_the_key(old, new, message, violin_toml):
+    assert old in violin_toml
     with pytest.raises(SceneError, match=message):
-        loads_scene(VIOLIN_I.replace(old, new, 1))
+        loads_scene(violin_toml.replace(old, new, 1))
 
 
 @pytest.mark.parametrize(

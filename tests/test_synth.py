@@ -12,7 +12,10 @@ import numpy as np
 import pytest
 
 from chaosmeas.datasets import synth
+from chaosmeas.errors import InputError
 from chaosmeas.io import read_series
+from chaosmeas.sim.engine import simulate
+from chaosmeas.sim.lyapunov import classify
 
 DATA = Path(__file__).resolve().parents[1] / "data_synthetic"
 MANIFEST = DATA / "manifest.csv"
@@ -61,7 +64,7 @@ def test_vibrometer_csv_layout_and_units(manifest):
     assert np.max(np.abs(steps - np.round(steps))) < 1e-3
 
 
-def test_labels_are_earned(manifest):
+def test_manifest_labels_follow_the_evidence(manifest):
     assert {row["label"] for row in manifest} <= set(synth.LABELS)
     generators = synth.generators()
     for row in manifest:
@@ -69,16 +72,64 @@ def test_labels_are_earned(manifest):
         if kind == "control":
             assert row["label"] == "noise"
         if kind in ("model", "structure"):
-            # a period on the section, or an exponent with its error decides
+            # a period on the section, or an exponent with its uncertainty decides
             assert row["period"] or row["lambda1"], row["file"]
+            verdict = classify(float(row["lambda1"]), float(row["lambda1_error"]))
             if row["label"] == "chaotic":
-                assert float(row["lambda1"]) > 3 * float(row["lambda1_error"]) > 0
+                assert not row["period"] and verdict == "chaotic", row["file"]
             if row["period"]:
                 assert row["label"] == "regular"
-                # a periodic orbit does not diverge: lambda1 <= 0 within its error
-                assert float(row["lambda1"]) <= 3 * float(row["lambda1_error"]), row["file"]
+                # a periodic orbit does not diverge: lambda1 is not above its uncertainty
+                assert verdict != "chaotic", row["file"]
     levels = {_level(row) for row in manifest}
     assert levels == set(synth.NOISE_LEVELS)
+
+
+@pytest.mark.parametrize(
+    ("name", "label", "period"),
+    [
+        ("model_a_locked", "regular", 2),
+        ("model_b_D0.1", "regular", 1),
+        ("model_b_D0.04", "chaotic", None),
+    ],
+)
+def test_labels_are_earned_afresh(name, label, period, manifest):
+    """The label is earned again from the dynamics (a shorter exponent run than the
+    set's 400 intervals) and agrees with the committed manifest."""
+    evidence = synth.earn_label(synth.generators()[name], n_intervals=200)
+    assert (evidence.label, evidence.period) == (label, period)
+    assert {r["label"] for r in manifest if r["file"].startswith(name + "_noise")} == {label}
+    assert (classify(evidence.lambda1, evidence.lambda1_error) == "chaotic") == (label == "chaotic")
+    assert evidence.lambda1_unit == "per unit tau"
+
+
+def test_section_period_of_a_mode_locked_orbit():
+    """model A at u0 = 0.5, eta = 1.7 locks 2:1: the Poincaré section repeats after 2
+    forcing periods, and a transient too short to settle finds no period yet."""
+    generator = synth.generators()["model_a_locked"]
+    model = generator.model()
+    period, final = synth.section_period(model, generator.y0, generator.transient, 60)
+    assert period == 2
+    assert final.shape == (2,) and final[1] <= 1.0 + 1e-9
+    assert synth.section_period(model, generator.y0, 0.0, 60)[0] != 2
+
+
+def test_divergence_exponent_agrees_with_the_saltation_method():
+    """Two-trajectory divergence (Benettin et al. 1980) and the saltation-matrix spectrum
+    measure the same lambda1 of the periodic orbit of model A (eta = 1.7), each within
+    the other's uncertainty (twice the standard error, floored at 1/duration)."""
+    generator = synth.generators()["model_a_locked"]
+    model = generator.model()
+    warm = simulate(model, generator.y0, generator.transient, log_events=False)
+    lam, err = synth.divergence_exponent(
+        model, warm.final_y, warm.final_t, generator.lyapunov_interval, 60, n_blocks=6
+    )
+    reference, ref_err, _ = synth.largest_exponent(generator, 60)
+    assert lam < -0.1 and reference < -0.1
+    assert abs(lam - reference) <= err + ref_err
+    assert err >= 1.0 / (60 * generator.lyapunov_interval)
+    with pytest.raises(InputError):
+        synth.divergence_exponent(model, warm.final_y, warm.final_t, 1.0, 3, n_blocks=10)
 
 
 # ---------------------------------------------------------------------------------------

@@ -3,6 +3,11 @@
 Each command lives in its own module exposing ``register(subparsers)``, which adds a
 sub-parser whose ``func`` attribute takes the parsed namespace and returns an exit code.
 Exit codes: 0 done, 2 unusable input (one line on stderr, no traceback), 1 internal error.
+
+Start-up stays light: a command module imports only argparse-level names at its top and
+imports numpy, numba, scipy and matplotlib inside the function that runs the command, so
+``chaosmeas --help`` and ``chaosmeas COMMAND --help`` load none of them
+(benchmarks/bench_cli_startup.py measures it; tests/test_cli_startup.py checks it).
 """
 
 from __future__ import annotations
@@ -13,8 +18,8 @@ import sys
 
 from chaosmeas.errors import InputError, SimulationError
 
-# (module, human name); a module that is missing is skipped so commands land one by one
-_COMMAND_MODULES = (
+# every command module, in the order of the --help listing
+COMMAND_MODULES = (
     "chaosmeas.cli.analyse",
     "chaosmeas.cli.simulate",
     "chaosmeas.cli.lyapunov",
@@ -34,14 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"chaosmeas {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in _COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:
-                continue
-            raise
-        module.register(sub)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(sub)
     return parser
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from chaosmeas.cli.simulate import TRANSIENT_HELP
 from chaosmeas.errors import InputError
 from chaosmeas.scale.maps import MapSettings
 
@@ -48,9 +49,9 @@ def register(subparsers) -> None:
         "--transient",
         type=float,
         default=defaults.transient,
-        help=f"periods discarded at every point (default {defaults.transient:g}; forcing "
-        "periods for forced scenes, natural periods 2 pi otherwise; slow orbits of model A "
-        "need thousands)",
+        metavar="P",
+        help=f"discard first at every point: {TRANSIENT_HELP} (default "
+        f"{defaults.transient:g}; slow orbits of model A need thousands)",
     )
     cmd.add_argument(
         "--points",
@@ -68,7 +69,9 @@ def register(subparsers) -> None:
         "--periods",
         type=float,
         default=defaults.lyapunov_periods,
-        help=f"periods over which lambda1 is measured (default {defaults.lyapunov_periods:g})",
+        help="periods over which lambda1 is measured after the section points: forcing "
+        "periods, or natural periods 2 pi of an autonomous scene (default "
+        f"{defaults.lyapunov_periods:g})",
     )
     cmd.add_argument(
         "--blocks", type=int, default=defaults.n_blocks, help="blocks for lambda1's uncertainty"
@@ -131,6 +134,8 @@ def run_map(args) -> int:
     )
     if args.plot:
         figure = map_figure(table, x.name, y.name, title=scene.title or f"model {scene.model_name}")
-        figure.savefig(args.plot, dpi=120)
+        from chaosmeas.io.write import save_figure
+
+        save_figure(figure, args.plot)
         print(f"Plot written to {args.plot}.")
     return 0

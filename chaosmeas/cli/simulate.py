@@ -1,48 +1,77 @@
 """``chaosmeas simulate`` and ``chaosmeas bifurcation``: thin shells over the simulator.
 
-    chaosmeas simulate SCENE [--duration T] [--rate R] [--out run.csv|run.wav]
-                             [--plot FILE.png] [--set NAME=VALUE ...]
+    chaosmeas simulate SCENE [--duration T] [--rate R] [--transient P]
+                             [--out run.csv|run.wav] [--plot FILE.png] [--set NAME=VALUE ...]
                              [--preset fast|default|accurate] [--rtol RTOL]
     chaosmeas bifurcation SCENE --param NAME --values A:B:N|v1,v2,... [--transient P]
-                             [--points K] --out points.csv [--plot FILE.png] [--set ...]
-                             [--preset fast|default|accurate] [--rtol RTOL]
+                             [--points K] --out points.csv [--plot FILE.png] [--analyse]
+                             [--set ...] [--preset fast|default|accurate] [--rtol RTOL]
 
 SCENE is a TOML file or the name of a bundled scene (``model_a``, ``model_b``, ...). Times
-are in the models' time tau = omega0 t (seconds for the paper's omega0 = 1 rad/s).
+are in the models' time tau = omega0 t (dimensionless; tau = t in seconds for the paper's
+omega0 = 1 rad/s). ``--transient`` counts what the section counts
+(:mod:`chaosmeas.sim.protocols`). The computing is done by the library
+(:mod:`chaosmeas.sim.protocols`, :mod:`chaosmeas.sim.sweep`), the files are written by
+:mod:`chaosmeas.io.write`; nothing heavy is imported before a command runs.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import os
-import tempfile
 from collections import Counter
 from pathlib import Path
 
-import numpy as np
-
 from chaosmeas.errors import InputError
-from chaosmeas.sim.scene import STRUCTURE_MODES, Scene, load_scene, parse_assignment
 
-# Autonomous sweeps stop at a section count; this many natural periods (2 pi) per wanted
-# section point bounds the run when a parameter value never produces crossings.
-_MAX_PERIODS_PER_SECTION_POINT = 200
+# what --transient counts (chaosmeas.sim.protocols), in the words of every command's --help
+# (simulate, bifurcation, lyapunov, map)
+TRANSIENT_HELP = (
+    "forcing periods 2 pi/eta for a forced scene, stick -> slip crossings of the section "
+    "mass for an autonomous one: the first P section points are dropped"
+)
+TIME_UNIT = (
+    "tau = omega0 t for the paper's models violin, A and B (omega2 t for B), dimensionless; "
+    "seconds for the structures beam_C and plate_D"
+)
 
 
 def register(subparsers) -> None:
     sim = subparsers.add_parser(
         "simulate",
         help="simulate a scene: time series, summary, CSV/WAV, plots",
-        description="Simulate a stick-slip scene (Popp & Stelter 1990) and summarise the run.",
+        description="Simulate a stick-slip scene (Popp & Stelter 1990) and summarise the "
+        f"run. Time is the model time {TIME_UNIT}.",
     )
     sim.add_argument("scene", help="scene TOML file or bundled scene name (e.g. model_a)")
-    sim.add_argument("--duration", type=float, help="time recorded after the transient")
-    sim.add_argument("--rate", type=float, help="uniform samples per unit time")
+    sim.add_argument(
+        "--duration",
+        type=float,
+        metavar="T",
+        help="time recorded after the transient, in the model's time (tau, dimensionless, "
+        "for violin/A/B; seconds for beam_C/plate_D) (default: the scene's [simulation] "
+        "duration, else 50 natural periods, tau = 100 pi = 314.16)",
+    )
+    sim.add_argument(
+        "--rate",
+        type=float,
+        metavar="R",
+        help="uniform samples per unit of the model's time (per unit tau for violin/A/B, "
+        "i.e. about 63 per natural period at 10; Hz for beam_C/plate_D) (default: the "
+        "scene's [simulation] sample_rate, else 10)",
+    )
+    sim.add_argument(
+        "--transient",
+        type=float,
+        metavar="P",
+        help=f"discard first: {TRANSIENT_HELP} (default: the scene's [simulation] transient, "
+        "which is a model time, else 0)",
+    )
     sim.add_argument(
         "--out",
         help="write the samples: run.csv (t, x1, x2, ...; a scene with [measurement] writes "
-        "its recording, displacements as time_s,displacement_um) or run.wav",
+        "its recording, displacements as time_s,displacement_um) or run.wav (16-bit PCM, "
+        "peak at 90 %% of full scale)",
     )
     sim.add_argument("--plot", help="write a PNG: time history, phase plane, section")
     _add_set(sim)
@@ -61,21 +90,32 @@ def register(subparsers) -> None:
         "--transient",
         type=float,
         default=300,
-        help="forcing periods (forced scenes) or section crossings (autonomous) to "
-        "discard before recording (default 300)",
+        metavar="P",
+        help=f"discard first: {TRANSIENT_HELP} (default 300)",
     )
     bif.add_argument(
-        "--points", type=int, default=100, help="section points recorded per value (100)"
+        "--points", type=int, default=100, help="section points recorded per value (default 100)"
     )
-    bif.add_argument("--out", required=True, help="points.csv: one row per section point")
+    bif.add_argument(
+        "--out",
+        required=True,
+        help="points.csv: one row per section point (first line '# chaosmeas-kind: map')",
+    )
     bif.add_argument("--plot", help="write the bifurcation diagram as PNG")
+    bif.add_argument(
+        "--analyse",
+        action="store_true",
+        help="also analyse each value's section points (x1) as a map record "
+        "(chaosmeas.analysis.analyse): verdict and D2 beside the period, printed and "
+        "written to <out>_values.csv",
+    )
     bif.add_argument(
         "--lyapunov",
         type=float,
         metavar="PERIODS",
-        help="also compute lambda1 per value over PERIODS periods (forcing periods, or "
-        "natural periods 2 pi for autonomous scenes, whose transient then counts natural "
-        "periods too) with the saltation method, and plot it under the diagram",
+        help="also compute lambda1 per value over PERIODS periods after the transient "
+        "(forcing periods, or natural periods 2 pi for autonomous scenes) with the "
+        "saltation method, and plot it under the diagram",
     )
     _add_set(bif)
     _add_tolerance(bif)
@@ -99,7 +139,7 @@ def _add_tolerance(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _options(scene: Scene, args):
+def _options(scene, args):
     """The scene's integrator options, then --preset, then --rtol."""
     from dataclasses import replace
 
@@ -126,7 +166,9 @@ def _add_set(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _scene(args) -> Scene:
+def _scene(args):
+    from chaosmeas.sim.scene import load_scene, parse_assignment
+
     scene = load_scene(args.scene)
     if args.set:
         scene = scene.with_overrides(dict(parse_assignment(item) for item in args.set))
@@ -138,116 +180,181 @@ def _positive(name: str, value: float | None) -> None:
         raise InputError(f"{name} must be a positive number, got {value}")
 
 
-def _section_arguments(scene: Scene) -> dict:
+def _transient(value: float | None) -> None:
+    if value is not None and not (math.isfinite(value) and value >= 0):
+        raise InputError(f"--transient must be >= 0, got {value}")
+
+
+def _png(path: str | None) -> Path | None:
+    if path is None:
+        return None
+    if Path(path).suffix.lower() != ".png":
+        raise InputError(f"--plot {path}: give a .png file name")
+    return Path(path)
+
+
+def _scene_label(scene) -> str:
+    return Path(scene.source).name if scene.source else "scene"
+
+
+def _section_text(scene) -> str:
     if scene.is_forced:
-        return {"section_phase": scene.simulation.section_phase}
-    return {"event_section_contact": scene.simulation.section_mass - 1}
+        return f"stroboscopic at eta tau = {scene.simulation.section_phase:g} rad (mod 2 pi)"
+    return f"stick -> slip of {scene.spec.contact} {scene.simulation.section_mass}"
+
+
+def _time_symbol(scene) -> str:
+    return "t" if scene.spec.time_unit == "s" else "tau"
+
+
+def _units(names, units) -> str:
+    return ", ".join(f"{n} in {u}" for n, u in zip(names, units))
 
 
 # --------------------------------------------------------------------------------------
 # simulate
 # --------------------------------------------------------------------------------------
 def run_simulate(args) -> int:
-    from chaosmeas.sim.engine import simulate
+    from chaosmeas.io.write import wav_rate
+    from chaosmeas.sim.protocols import record
 
     scene = _scene(args)
     _positive("--duration", args.duration)
     _positive("--rate", args.rate)
+    _transient(args.transient)
     out = Path(args.out) if args.out else None
     if out is not None and out.suffix.lower() not in (".csv", ".wav"):
         raise InputError(f"--out {out}: give a .csv or .wav file name")
     plot = _png(args.plot)
     duration = args.duration or scene.simulation.duration
     rate = args.rate or scene.simulation.sample_rate
-    transient = scene.simulation.transient
     if out is not None and out.suffix.lower() == ".wav" and scene.measurement is None:
-        _wav_rate(rate)  # refuse before simulating, not after
+        wav_rate(rate)  # refuse before simulating, not after
 
     model = scene.build_model()
     # resolved before simulating, so a measurement spot off the structure costs no run
     observable = scene.observable(model) if scene.measurement is not None else None
-    t_end = transient + duration
-    forced = scene.is_forced
-    trajectory = simulate(
+    run = record(
         model,
         scene.y0,
-        t_end,
-        options=_options(scene, args),
+        duration,
         sample_rate=rate,
-        # the engine counts a forced transient in forcing periods
-        transient=transient * model.eta / (2 * math.pi) if forced else 0.0,
-        **_section_arguments(scene),
+        transient=args.transient or 0.0,
+        transient_time=None if args.transient is not None else scene.simulation.transient,
+        section=scene.section,
+        options=_options(scene, args),
     )
-    keep = trajectory.t >= transient - 1e-12
-    t, y = trajectory.t[keep], trajectory.y[keep]
-    section_keep = trajectory.section_t >= transient - 1e-12
-    section_y = trajectory.section_y[section_keep]
-    if t.size < 2:
+    if run.t.size < 2:
         raise InputError(
-            f"only {t.size} sample(s) in a duration of {duration} at rate {rate}; "
+            f"only {run.t.size} sample(s) in a duration of {duration} at rate {rate}; "
             "raise --rate or --duration"
         )
-
     measured = None
     if scene.measurement is not None:
-        measured = scene.measurement.measure(t, y, trajectory.state_names, observable=observable)
-
+        measured = scene.measurement.measure(
+            run.t, run.y, run.trajectory.state_names, observable=observable
+        )
     if out is not None:
-        if out.suffix.lower() == ".csv" and measured is not None:
-            _write_recording(out, scene, measured)
-        elif out.suffix.lower() == ".csv":
-            _write_csv(out, ["t", *trajectory.state_names], np.column_stack([t, y]))
-        else:
-            signal, signal_rate = (
-                (measured.x, measured.sample_rate) if measured else (y[:, 0], rate)
-            )
-            _write_wav(out, signal, _wav_rate(signal_rate))
+        _write_run(out, scene, run, measured, rate)
     if plot is not None:
+        from chaosmeas.io.write import save_figure
         from chaosmeas.sim.plots import plot_run
 
         section = (
             rf"$\eta\tau$ = {scene.simulation.section_phase:.4g} rad"
-            if forced
-            else f"stick -> slip of mass {scene.simulation.section_mass}"
+            if scene.is_forced
+            else f"stick -> slip of {scene.spec.contact} {scene.simulation.section_mass}"
         )
         figure = plot_run(
-            t,
-            y,
-            trajectory.state_names,
+            run.t,
+            run.y,
+            run.trajectory.state_names,
             scene.stick_velocity,
-            section_y=section_y,
+            section_y=run.section_y,
             section=section,
             title=scene.title or f"model {scene.model_name} ({_scene_label(scene)})",
             measured=(measured.t, measured.x, measured.quantity) if measured else None,
+            time_label=scene.spec.time_label,
         )
-        _save_figure(figure, plot)
-
-    print(_summary(scene, trajectory, transient, t_end, section_y, measured, out))
+        save_figure(figure, plot)
+    print(_summary(scene, run, duration, measured, out))
     return 0
 
 
-def _summary(scene, trajectory, transient, t_end, section_y, measured, out) -> str:
+def _write_run(out: Path, scene, run, measured, rate: float) -> None:
+    import numpy as np
+
+    from chaosmeas.io.write import write_csv, write_wav
+
+    if out.suffix.lower() == ".wav":
+        if measured is not None:
+            write_wav(out, measured.x, measured.sample_rate)
+        else:
+            write_wav(out, run.y[:, 0], rate)
+    elif measured is not None:
+        _write_recording(out, scene, measured)
+    else:
+        metadata = {
+            "scene": _scene_label(scene),
+            "units": f"t in {scene.spec.time_unit}; "
+            + _units(scene.state_names, scene.state_units),
+            "sample rate": f"{rate!r} per unit of t",
+        }
+        names = ["t", *run.trajectory.state_names]
+        write_csv(out, names, np.column_stack([run.t, run.y]), metadata, kind="samples")
+
+
+def _write_recording(path: Path, scene, measured) -> None:
+    """The measured signal in a vibrometer's layout: ``# key: value`` metadata lines, then
+    ``time_s,displacement_um`` for a displacement in metres (converted to um, as the
+    instruments export it), else ``t,<quantity>`` in the model's units and time."""
+    import numpy as np
+
+    from chaosmeas.io.write import write_csv
+
+    position = ", ".join(f"{k} = {v:g}" for k, v in scene.measurement.position.items())
+    metadata = {
+        "instrument": "simulated measurement chain (chaosmeas simulate)",
+        "scene": _scene_label(scene),
+        "quantity": measured.quantity + (f" at {position}" if position else ""),
+        "effects": ", ".join(measured.effects) or "none",
+        "sample rate": f"{measured.sample_rate!r} Hz",
+    }
+    if measured.unit == "m":
+        columns, values = ["time_s", "displacement_um"], measured.x * 1e6
+    else:
+        columns, values = ["t", measured.quantity], measured.x
+    write_csv(path, columns, np.column_stack([measured.t, values]), metadata, kind="samples")
+
+
+def _summary(scene, run, duration, measured, out) -> str:
+    import numpy as np
+
     from chaosmeas.sim.observe import stick_intervals
 
+    trajectory = run.trajectory
+    t_start, t_end = run.t_start, run.t_start + duration
     # one stick/slip mode per belt contact: a mass of the discrete models, the single
     # contact point of beam C / plate D (whose states are modal, not per contact)
-    n_contacts = len(trajectory.initial_modes)
     fractions = []
-    for j in range(n_contacts):
+    for j in range(len(trajectory.initial_modes)):
         intervals = stick_intervals(
-            trajectory.events, j, 0.0, t_end, int(trajectory.initial_modes[j])
-        )
-        stuck = np.clip(intervals, transient, t_end)
-        fractions.append(float(np.sum(stuck[:, 1] - stuck[:, 0])) / (t_end - transient))
-    contact = "contact point" if scene.model_name in STRUCTURE_MODES else "mass"
+            trajectory.events, j, trajectory.t[0] if trajectory.t.size else 0.0, t_end,
+            int(trajectory.initial_modes[j]),
+        )  # fmt: skip
+        stuck = np.clip(intervals, t_start, t_end)
+        fractions.append(float(np.sum(stuck[:, 1] - stuck[:, 0])) / (t_end - t_start))
+    contact = scene.spec.contact
     stuck_text = ", ".join(
         f"{contact} {j + 1} stuck {100 * f:.1f} % of the time" for j, f in enumerate(fractions)
     )
     parts = [
-        f"Simulated model {scene.model_name} ({_scene_label(scene)}) from tau = {transient:g} "
-        f"to {t_end:g} in {trajectory.n_steps} steps ({trajectory.n_rejected} rejected) "
+        f"Simulated model {scene.model_name} ({_scene_label(scene)}) from "
+        f"{_time_symbol(scene)} = {t_start:g} to {t_end:g} in {trajectory.n_steps} steps "
+        f"({trajectory.n_rejected} rejected) "
         f"with {trajectory.n_events} stick/slip transitions; {stuck_text}."
     ]
+    section_y = run.section_y
     if scene.is_forced:
         parts.append(_period_sentence(section_y, "forcing periods"))
     elif section_y.shape[0] > 0:
@@ -262,16 +369,19 @@ def _summary(scene, trajectory, transient, t_end, section_y, measured, out) -> s
             f"{measured.sample_rate:g} per unit time."
         )
     if out is not None:
-        what = "samples" if out.suffix.lower() == ".csv" else "normalised float32 audio of "
-        if out.suffix.lower() == ".csv" and measured is not None:
-            what = f"the recording of {measured.quantity} as measured"
         if out.suffix.lower() == ".wav":
-            what += f"{measured.quantity} as measured" if measured else "x1 (no [measurement])"
+            what = "16-bit audio (peak at 90 % of full scale) of " + (
+                f"{measured.quantity} as measured" if measured else "x1 (no [measurement])"
+            )
+        elif measured is not None:
+            what = f"the recording of {measured.quantity} as measured"
+        else:
+            what = "samples"
         parts.append(f"Wrote {what} to {out}.")
     return " ".join(parts)
 
 
-def _period_sentence(section_y: np.ndarray, unit: str) -> str:
+def _period_sentence(section_y, unit: str) -> str:
     from chaosmeas.sim.period import detect_period
 
     n = section_y.shape[0]
@@ -283,15 +393,13 @@ def _period_sentence(section_y: np.ndarray, unit: str) -> str:
     return f"The section repeats with period p = {period} ({unit}) over {n} points."
 
 
-def _scene_label(scene: Scene) -> str:
-    return Path(scene.source).name if scene.source else "scene"
-
-
 # --------------------------------------------------------------------------------------
 # bifurcation
 # --------------------------------------------------------------------------------------
-def parse_values(text: str) -> np.ndarray:
+def parse_values(text: str):
     """``A:B:N`` -> N values from A to B inclusive; ``v1,v2,...`` -> those values."""
+    import numpy as np
+
     try:
         if ":" in text:
             parts = text.split(":")
@@ -313,8 +421,9 @@ def parse_values(text: str) -> np.ndarray:
 
 
 def run_bifurcation(args) -> int:
-    from chaosmeas.sim.period import detect_period
-    from chaosmeas.sim.sweep import bifurcation, section_points
+    import numpy as np
+
+    from chaosmeas.sim.sweep import sweep_scenes
 
     scene = _scene(args)
     name = scene.resolve(args.param)
@@ -325,92 +434,64 @@ def run_bifurcation(args) -> int:
             f"model; sweep one of {', '.join(scene.param_names())}"
         )
     values = parse_values(args.values)
-    if not (math.isfinite(args.transient) and args.transient >= 0):
-        raise InputError(f"--transient must be >= 0, got {args.transient}")
+    _transient(args.transient)
     if args.points < 1:
         raise InputError(f"--points must be >= 1, got {args.points}")
     _positive("--lyapunov", args.lyapunov)
     plot = _png(args.plot)
     # every value is validated like a scene file before the first simulation runs
-    scenes = {float(v): scene.with_overrides({name: float(v)}) for v in values}
-    section = {}
-    if scene.is_forced:
-        section["section_phase"] = scene.simulation.section_phase
-    else:
-        section["event_section_contact"] = scene.simulation.section_mass - 1
-    # the engine counts a forced transient in forcing periods and an autonomous one in
-    # section crossings, as --transient does
-    transient = args.transient if scene.is_forced else math.ceil(args.transient)
-    options = _options(scene, args)
-    if table == "initial":
-        # a swept initial state: the sweep's shared y0 does not apply, run value by value
-        from tqdm import tqdm
-
-        rows = []
-        for v in tqdm(values, desc=f"sweep {name}", unit="value"):
-            swept = scenes[float(v)]
-            points = section_points(
-                swept.build_model(), swept.y0, transient, args.points, options=options,
-                **section,
-            )  # fmt: skip
-            rows.append(np.column_stack([np.full(len(points), v), points]))
-        table_rows = np.vstack(rows)
-        counts_per_value = [len(r) for r in rows]
-        periods = [detect_period(r[:, 1:]) if len(r) else None for r in rows]
-    else:
-        result = bifurcation(
-            lambda v: scenes[float(v)].build_model(),
-            name,
-            values,
-            scene.y0,
-            transient,
-            args.points,
-            options=options,
-            n_jobs=2,
-            progress=True,
-            **section,
-        )
-        table_rows = result.points
-        counts_per_value = [int(np.sum(result.value_index == i)) for i in range(values.size)]
-        periods = [result.period_of(i) for i in range(values.size)]
-
+    scenes = [scene.with_overrides({name: float(v)}) for v in values]
+    result = sweep_scenes(
+        scenes, name, values, args.transient, args.points, options=_options(scene, args),
+        n_jobs=2, progress=True,
+    )  # fmt: skip
+    column = name.split(".")[-1]
     state_names = scene.state_names
-    _write_csv(Path(args.out), ["param", *state_names], table_rows)
+    unit = "forcing periods" if scene.is_forced else "section crossings"
+    metadata = {
+        "scene": _scene_label(scene),
+        "section": _section_text(scene),
+        "transient": f"{args.transient:g} {unit}",
+        "parameter": f"{column} ({scene.meaning(name)})",
+        "units": _units(state_names, scene.state_units),
+    }
+    from chaosmeas.io.write import write_csv
+
+    write_csv(args.out, [column, *state_names], result.points, metadata, kind="map")
+
+    periods = [result.period_of(i) for i in range(values.size)]
+    analysis_text = ""
+    if args.analyse:
+        analysis_text = _analyse_sections(args.out, result, column, periods)
     lyapunov_text = ""
     if args.lyapunov is not None:
-        from chaosmeas.cli.lyapunov import bifurcation_with_lambda1_figure, lambda1_sweep
         from chaosmeas.sim.lyapunov import classify
+        from chaosmeas.sim.sweep import lambda1_sweep
 
-        lam, err = lambda1_sweep(scenes, values, args.transient, args.lyapunov)
+        lam, err = lambda1_sweep(scenes, args.transient, args.lyapunov)
         verdicts = Counter(classify(a, b) for a, b in zip(lam, err))
         lyapunov_text = " lambda1: " + ", ".join(f"{verdicts[k]} {k}" for k in sorted(verdicts))
         lyapunov_text += f" (max {np.max(lam):.3g} at {name} = {values[np.argmax(lam)]:g})."
-    if plot is not None and args.lyapunov is not None:
-        figure = bifurcation_with_lambda1_figure(
-            table_rows[:, 0], table_rows[:, 1:], state_names, name, values, lam, err,
-            title=scene.title or f"model {scene.model_name}: bifurcation over {name}",
-        )  # fmt: skip
-        _save_figure(figure, plot)
-    elif plot is not None:
+    if plot is not None:
+        from chaosmeas.io.write import save_figure
         from chaosmeas.sim.plots import plot_bifurcation
 
+        title = scene.title or f"model {scene.model_name}: bifurcation over {name}"
+        lambda1 = (values, lam, err) if args.lyapunov is not None else None
         figure = plot_bifurcation(
-            table_rows[:, 0],
-            table_rows[:, 1:],
-            state_names,
-            name,
-            title=scene.title or f"model {scene.model_name}: bifurcation over {name}",
-        )
-        _save_figure(figure, plot)
+            result.points[:, 0], result.points[:, 1:], state_names, name, title=title,
+            lambda1=lambda1,
+        )  # fmt: skip
+        save_figure(figure, plot)
 
+    counts_per_value = [int(np.sum(result.value_index == i)) for i in range(values.size)]
     counts = Counter(periods)
     found = ", ".join(f"p = {p} at {counts[p]}" for p in sorted(k for k in counts if k is not None))
     short = [v for v, n in zip(values, counts_per_value) if n < args.points]
-    unit = "forcing periods" if scene.is_forced else "section crossings"
     text = (
         f"Swept {name} over {values.size} values ({values[0]:g} .. {values[-1]:g}) of model "
         f"{scene.model_name} ({_scene_label(scene)}), {args.transient:g} {unit} of transient, "
-        f"{table_rows.shape[0]} section points written to {args.out}. "
+        f"{result.points.shape[0]} section points written to {args.out}. "
         f"Periods found: {found or 'none'}; no period <= 50 at {counts[None]} values "
         "(not periodic yet is not chaotic: slow orbits need longer transients)."
     )
@@ -419,88 +500,30 @@ def run_bifurcation(args) -> int:
             f" {len(short)} values gave fewer than {args.points} section points "
             f"(first at {short[0]:g}): the motion stopped crossing the section."
         )
-    print(text + lyapunov_text)
+    print(text + lyapunov_text + analysis_text)
     return 0
 
 
-# --------------------------------------------------------------------------------------
-# output, written atomically so an interrupted run leaves no half file
-# --------------------------------------------------------------------------------------
-def _png(path: str | None) -> Path | None:
-    if path is None:
-        return None
-    if Path(path).suffix.lower() != ".png":
-        raise InputError(f"--plot {path}: give a .png file name")
-    return Path(path)
+def _analyse_sections(out: str, result, column: str, periods) -> str:
+    """Verdict and D2 of each value's section points (x1), written beside ``out``."""
+    from chaosmeas.io.write import write_csv
+    from chaosmeas.sim.sweep import analyse_sections
 
-
-def _atomic_target(path: Path):
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"cannot write {path}: folder {folder} does not exist")
-    handle, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder)
-    os.close(handle)
-    return Path(tmp)
-
-
-def _write_recording(path: Path, scene: Scene, measured) -> None:
-    """The measured signal in a vibrometer's layout: ``# key: value`` metadata lines, then
-    ``time_s,displacement_um`` for a displacement in metres (converted to um, as the
-    instruments export it), else ``t,<quantity>`` in the model's units and time."""
-    position = ", ".join(f"{k} = {v:g}" for k, v in scene.measurement.position.items())
+    rows = analyse_sections(result)
+    path = Path(out)
+    target = path.with_name(f"{path.stem}_values{path.suffix or '.csv'}")
+    table = [
+        [r.value, r.n_points, periods[i], r.verdict, r.d2, r.d2_uncertainty, r.note]
+        for i, r in enumerate(rows)
+    ]
+    names = [column, "n_points", "period", "verdict", "D2", "D2_uncertainty", "note"]
     metadata = {
-        "instrument": "simulated measurement chain (chaosmeas simulate)",
-        "scene": _scene_label(scene),
-        "quantity": measured.quantity + (f" at {position}" if position else ""),
-        "effects": ", ".join(measured.effects) or "none",
-        "sample rate": f"{measured.sample_rate:.17g} Hz",
+        "analysed": "x1 of each value's section points, as a map record (chaosmeas.analysis)",
+        "period": "empty: none <= 50 found",
     }
-    if measured.unit == "m":
-        columns, values = ["time_s", "displacement_um"], measured.x * 1e6
-    else:
-        columns, values = ["t", measured.quantity], measured.x
-    preamble = [f"# {key}: {value}" for key, value in metadata.items()]
-    _write_csv(path, columns, np.column_stack([measured.t, values]), preamble)
-
-
-def _write_csv(path: Path, columns: list[str], table: np.ndarray, preamble: list[str] = ()) -> None:
-    tmp = _atomic_target(path)
-    header = "\n".join([*preamble, ",".join(columns)])
-    try:
-        np.savetxt(tmp, table, delimiter=",", header=header, comments="", fmt="%.17g")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def _wav_rate(rate: float) -> int:
-    if abs(rate - round(rate)) > 1e-9 * rate or round(rate) < 1:
-        raise InputError(
-            f"a WAV file needs a whole number of samples per second, got {rate:g}; "
-            "pass an integer --rate (or sampling rate in the scene's measurement chain)"
-        )
-    return round(rate)
-
-
-def _write_wav(path: Path, signal: np.ndarray, rate: int) -> None:
-    from scipy.io import wavfile
-
-    centred = np.asarray(signal, dtype=float) - float(np.mean(signal))
-    peak = float(np.max(np.abs(centred))) if centred.size else 0.0
-    # normalised to full scale; a constant signal stays silent instead of dividing by 0
-    audio = (centred / peak if peak > 0 else centred).astype(np.float32)
-    tmp = _atomic_target(path)
-    try:
-        wavfile.write(tmp, rate, audio)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def _save_figure(figure, path: Path) -> None:
-    tmp = _atomic_target(path)
-    try:
-        figure.savefig(tmp, format="png", dpi=120)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_csv(target, names, table, metadata)
+    lines = [f"\n{column:>12} {'period':>6} {'verdict':>13} {'D2':>16}"]
+    for i, r in enumerate(rows):
+        d2 = "-" if r.d2 is None else f"{r.d2:.3g} +- {r.d2_uncertainty:.2g}"
+        lines.append(f"{r.value:>12.6g} {periods[i] or '-':>6} {r.verdict:>13} {d2:>16}")
+    return "\n".join(lines) + f"\nPer-value verdicts written to {target}."

@@ -20,12 +20,19 @@ fraction of the signal's standard deviation).
 
 Labels are earned. A model series is labelled from its own dynamics: a period found on
 the Poincaré/event section -> regular; otherwise the largest Lyapunov exponent decides
-(> 0 beyond its error -> chaotic; else regular, quasi-periodic). The exponent comes from
-:func:`chaosmeas.sim.lyapunov.lyapunov_spectrum` when that module exists, else from the
-divergence of two nearby trajectories renormalised every interval (Benettin et al. 1980),
-which needs no derivative of the non-smooth vector field. Reference systems are chaotic by
-their literature exponents (stated in the manifest); noise controls are noise by
+(chaotic when lambda1 > its uncertainty; else regular, quasi-periodic). The exponent of a
+forced model comes from :func:`chaosmeas.sim.lyapunov.lyapunov_spectrum` (saltation
+matrices), that of an autonomous one from the divergence of two nearby trajectories
+renormalised every interval (Benettin et al. 1980), which needs no derivative of the
+non-smooth vector field. Both state one uncertainty, the convention of the whole package:
+twice the standard error of block estimates (:func:`chaosmeas.sim.lyapunov.block_statistics`,
+floored at 1/duration by :func:`~chaosmeas.sim.lyapunov.uncertainty_of`), and lambda1 is
+"chaotic" only above it (:func:`chaosmeas.sim.lyapunov.classify`). Reference systems are
+chaotic by their literature exponents (stated in the manifest); noise controls are noise by
 construction. Nothing is labelled by what the analysis says.
+
+The models' parameter sets are the bundled scenes' (``model_a``, ``model_b``, ``beam_c_*``,
+``plate_d_rim``): a generator changes only what it is named after (u0 and eta, or D).
 
 Every file regenerates byte for byte from (name, seed): :func:`generate` is a pure function
 of them, and numbers are written with fixed formatting.
@@ -44,10 +51,14 @@ from pathlib import Path
 
 import numpy as np
 
+from chaosmeas._files import atomic_write
 from chaosmeas.analysis import surrogates
 from chaosmeas.datasets import reference_systems as refs
 from chaosmeas.errors import InputError
+from chaosmeas.io.write import wav_bytes
+from chaosmeas.sim import protocols
 from chaosmeas.sim.engine import IntegratorOptions, simulate
+from chaosmeas.sim.lyapunov import block_statistics, classify, uncertainty_of
 from chaosmeas.sim.measurement import (
     Drift,
     LowPass,
@@ -57,8 +68,7 @@ from chaosmeas.sim.measurement import (
     Sampling,
     WhiteNoise,
 )
-from chaosmeas.sim.models.friction import LawII
-from chaosmeas.sim.models.paper import StickSlipModel, model_a, model_b
+from chaosmeas.sim.models.paper import StickSlipModel
 from chaosmeas.sim.period import detect_period
 
 LABELS = ("regular", "chaotic", "noise")
@@ -107,7 +117,6 @@ class Generator:
     lyapunov_interval: float = 0.0
 
 
-PAPER_LAW = LawII(mu0=0.4, mu1=0.1, lam=1.42, alpha=0.01)
 # samples per unit of tau (omega0 = omega2 = 1 rad/s: per second). A laboratory records
 # long enough to hold many periods of the slowest motion, and so does the set: model A's
 # slowest motion is a few forcing periods (2 pi / eta ~ 3-5 tau), so 10 samples per tau
@@ -141,38 +150,53 @@ def _model_series(model_factory, y0, transient, quantity, rate):
     return make
 
 
-def _model_a_generator(name, description, u0, eta):
-    def factory():
-        return model_a(1.0, 10.0, 1.0, PAPER_LAW, u0=u0, eta=eta)
+def _paper_scene(scene_name: str, overrides: dict[str, float]):
+    """A bundled scene of the paper's parameter set with ``overrides`` (the one place the
+    sets are written down is chaosmeas/scenes/*.toml)."""
+    from chaosmeas.sim.scene import load_scene
 
+    return load_scene(scene_name).with_overrides(overrides)
+
+
+def _friction_text(law) -> str:
+    return "law II mu0={:g} mu1={:g} lambda={:g} alpha={:g}".format(*law.params)
+
+
+def _model_a_generator(name, description, u0, eta):
+    scene = _paper_scene("model_a", {"excitation.u0": u0, "excitation.eta": eta})
+    model = scene.build_model()
+    p = scene.tables["parameters"]
     transient = 2.0 * math.pi / eta * 2000
+    y0 = tuple(scene.y0)
     return Generator(
         name=name,
         kind="model",
         description=description,
         parameters={
             "model": "A",
-            "v0_m_s": 1.0,
-            "FN_over_c_m": 10.0,
-            "omega0_rad_s": 1.0,
+            "v0_m_s": p["v0"],
+            "FN_over_c_m": p["FN_over_c"],
+            "omega0_rad_s": p["omega0"],
             "u0_m": u0,
             "eta": eta,
-            "friction": "law II mu0=0.4 mu1=0.1 lambda=1.42 alpha=0.01",
+            "friction": _friction_text(model.friction),
             "observed": "x1",
             "transient_tau": round(transient, 3),
             "sample_rate_per_tau": _MODEL_A_SAMPLE_RATE,
         },
-        make=_model_series(factory, (0.0, 1.0), transient, "x1", _MODEL_A_SAMPLE_RATE),
-        model=factory,
-        y0=(0.0, 1.0),
+        make=_model_series(lambda: model, y0, transient, "x1", _MODEL_A_SAMPLE_RATE),
+        model=lambda: model,
+        y0=y0,
         transient=transient,
         lyapunov_interval=2.0 * math.pi / eta,
     )
 
 
 def _model_b_generator(name, description, D):
-    def factory():
-        return model_b(1.0, 20.0, 20.0, 2.0, 2.5, 1.0, D, 1.0, PAPER_LAW)
+    scene = _paper_scene("model_b", {"parameters.D": D})
+    model = scene.build_model()
+    p = scene.tables["parameters"]
+    y0 = tuple(scene.y0)
 
     # model B's orbits contract slowly (lambda1 ~ -2e-4 per tau at D = 0.05): after 3000 tau
     # the section points of D = 0.05 still split a period-5 orbit into "period 10" at a
@@ -184,22 +208,22 @@ def _model_b_generator(name, description, D):
         description=description,
         parameters={
             "model": "B",
-            "v0_m_s": 1.0,
-            "FN1_over_c2_m": 20.0,
-            "FN2_over_c2_m": 20.0,
-            "kappa": 2.0,
-            "gamma": 2.5,
-            "delta": 1.0,
+            "v0_m_s": p["v0"],
+            "FN1_over_c2_m": p["FN1_over_c2"],
+            "FN2_over_c2_m": p["FN2_over_c2"],
+            "kappa": p["kappa"],
+            "gamma": p["gamma"],
+            "delta": p["delta"],
             "D": D,
-            "omega2_rad_s": 1.0,
-            "friction": "law II mu0=0.4 mu1=0.1 lambda=1.42 alpha=0.01",
+            "omega2_rad_s": p["omega2"],
+            "friction": _friction_text(model.friction),
             "observed": "x1",
             "transient_tau": transient,
             "sample_rate_per_tau": _MODEL_B_SAMPLE_RATE,
         },
-        make=_model_series(factory, (0.0, 1.0, 0.0, 1.0), transient, "x1", _MODEL_B_SAMPLE_RATE),
-        model=factory,
-        y0=(0.0, 1.0, 0.0, 1.0),
+        make=_model_series(lambda: model, y0, transient, "x1", _MODEL_B_SAMPLE_RATE),
+        model=lambda: model,
+        y0=y0,
         transient=transient,
         lyapunov_interval=2.0 * math.pi,
     )
@@ -343,7 +367,7 @@ def _structure_generator(scene_name: str, description: str) -> Generator:
     parameters = {
         "model": m.name,
         **{k: v for k, v in m.parameters.items()},
-        "friction": "law II mu0={} mu1={} lambda={} alpha={}".format(*m.friction.params),
+        "friction": _friction_text(m.friction),
         "transient_s": scene.transient,
         "simulation_rate_hz": scene.simulation_rate,
         **_chain_parameters(scene.chain),
@@ -544,21 +568,6 @@ def csv_bytes(values: np.ndarray, rate: float, unit: str, header: dict) -> bytes
     return out.getvalue().encode()
 
 
-def wav_bytes(values: np.ndarray, rate: float) -> bytes:
-    """The interferometer's analogue output recorded as 16-bit PCM (mean removed, peak at
-    90 % of full scale)."""
-    from scipy.io import wavfile
-
-    if abs(rate - round(rate)) > 1e-9 * rate:
-        raise InputError(f"a WAV export needs an integer sampling rate, got {rate:g} Hz")
-    centred = values - values.mean()
-    peak = float(np.max(np.abs(centred))) or 1.0
-    pcm = np.round(centred / peak * 0.9 * 32767).astype(np.int16)
-    buffer = io.BytesIO()
-    wavfile.write(buffer, round(rate), pcm)
-    return buffer.getvalue()
-
-
 def generate(name: str, noise_level: float, *, seed: int = 0, size: str = "small", fmt="csv"):
     """The bytes of one file of the set (pure function of its arguments)."""
     gens = generators()
@@ -598,36 +607,29 @@ class Evidence:
     text: str
 
 
-def section_period(model: StickSlipModel, y0, transient: float, n_points: int = 200):
-    """Period of the Poincaré (forced) or event (autonomous) section after ``transient``,
-    with a tolerance of 1e-6 of the orbit's size (see :mod:`chaosmeas.sim.period`)."""
+def section_period(
+    model: StickSlipModel, y0, transient: float, n_points: int = 200
+) -> tuple[int | None, np.ndarray]:
+    """(period, final state) of the Poincaré (forced) or event (autonomous) section after
+    a transient of ``transient`` model time, with a tolerance of 1e-6 of the orbit's size
+    (see :mod:`chaosmeas.sim.period`).
+
+    The section points come from :func:`chaosmeas.sim.protocols.section_run`; the
+    transient, a model time here as in a scene's ``[simulation]``, becomes whole forcing
+    periods of a forced model (rounded up) and, for an autonomous one, a warm-up of that
+    much time before the crossings are counted.
+    """
+    t0, start, dropped = 0.0, np.asarray(y0, dtype=np.float64), 0.0
     if model.forced:
-        periods = math.ceil(transient * model.eta / (2 * math.pi))
-        t_end = 2 * math.pi * (periods + n_points + 1) / model.eta
-        run = simulate(
-            model,
-            y0,
-            t_end,
-            options=_OPTIONS,
-            section_phase=0.0,
-            transient=periods,
-            log_events=False,
-            section_target=n_points,
-        )
-    else:
-        first = simulate(model, y0, transient, options=_OPTIONS, log_events=False)
-        run = simulate(
-            model,
-            first.final_y,
-            first.final_t + 1e6,
-            t0=first.final_t,
-            options=_OPTIONS,
-            log_events=False,
-            section_target=n_points,
-        )
-    points = run.section_y[:n_points]
+        dropped = math.ceil(transient / protocols.period_length(model))
+    elif transient > 0:
+        first = simulate(model, start, transient, options=_OPTIONS, log_events=False)
+        t0, start = first.final_t, first.final_y
+    run = protocols.section_run(model, start, dropped, n_points, options=_OPTIONS, t0=t0)
+    points = run.points
     scale = float(np.max(np.abs(points))) if points.size else 1.0
-    return detect_period(points, max_period=50, tol=1e-6 * max(scale, 1e-300)), run.final_y
+    found = detect_period(points, max_period=50, tol=1e-6 * max(scale, 1e-300))
+    return found, run.final_y
 
 
 def divergence_exponent(
@@ -642,9 +644,17 @@ def divergence_exponent(
     seed: int = 0,
 ) -> tuple[float, float]:
     """Largest Lyapunov exponent from two nearby trajectories (Benettin et al. 1980),
-    renormalised to a separation d0 (relative to |y|) every ``interval``: (lambda1, error),
-    the error being the standard error of ``n_blocks`` block means, per unit of model time.
+    renormalised to a separation d0 (relative to |y|) every ``interval``: (lambda1,
+    uncertainty) per unit of model time. The uncertainty is the package's one convention
+    (:func:`chaosmeas.sim.lyapunov.uncertainty_of`): twice the standard error of
+    ``n_blocks`` block means, floored at 1/duration; lambda1 counts as chaotic only above
+    it (:func:`chaosmeas.sim.lyapunov.classify`).
     """
+    if n_intervals < n_blocks or n_blocks < 2:
+        raise InputError(
+            f"need n_intervals >= n_blocks >= 2 for an uncertainty, got {n_intervals} "
+            f"intervals in {n_blocks} blocks"
+        )
     rng = np.random.default_rng(seed)
     y = np.asarray(y0, dtype=np.float64)
     scale = float(np.linalg.norm(y)) or 1.0
@@ -664,24 +674,22 @@ def divergence_exponent(
         offset = b.final_y - a.final_y if d > 0 else rng.standard_normal(y.size)
         z = y + separation * offset / np.linalg.norm(offset)
     blocks = np.array([block.mean() for block in np.array_split(logs, n_blocks)]) / interval
-    return float(blocks.mean()), float(blocks.std(ddof=1) / math.sqrt(n_blocks))
+    lambda1, _ = block_statistics(blocks)
+    return lambda1, uncertainty_of(blocks, n_intervals * interval)
 
 
 def largest_exponent(generator: Generator, n_intervals: int = 400) -> tuple[float, float, str]:
-    """(lambda1, error, method) after the generator's transient.
+    """(lambda1, uncertainty, method) after the generator's transient.
 
-    Uses :func:`chaosmeas.sim.lyapunov.lyapunov_spectrum` (saltation matrices) for forced
-    models when that module is installed, else :func:`divergence_exponent`.
+    Forced models: :func:`chaosmeas.sim.protocols.lyapunov_after` (saltation matrices,
+    ``n_intervals`` forcing periods after the whole forcing periods of the transient);
+    autonomous ones: :func:`divergence_exponent` over ``n_intervals`` intervals.
     """
     model = generator.model()
-    try:
-        from chaosmeas.sim.lyapunov import lyapunov_spectrum
-    except ImportError:
-        lyapunov_spectrum = None
-    if lyapunov_spectrum is not None and model.forced:
-        periods = math.ceil(generator.transient * model.eta / (2 * math.pi))
-        result = lyapunov_spectrum(
-            model, generator.y0, periods=n_intervals, transient_periods=periods, options=_OPTIONS
+    if model.forced:
+        periods = math.ceil(generator.transient / protocols.period_length(model))
+        result = protocols.lyapunov_after(
+            model, generator.y0, periods, n_intervals, options=_OPTIONS
         )
         return result.lambda1, result.uncertainty, "lyapunov_spectrum (saltation matrices)"
     run = simulate(model, generator.y0, generator.transient, options=_OPTIONS, log_events=False)
@@ -714,14 +722,15 @@ def earn_label(generator: Generator, n_intervals: int = 400) -> Evidence:
             f"after a transient of {generator.transient:g}; lambda1 = {lam:.3g} +- {err:.2g} "
             f"{unit} ({method})",
         )
-    if lam > 3 * err and lam > 0:
+    if classify(lam, err) == "chaotic":
         label = "chaotic"
         why = f"no period <= 50; lambda1 = {lam:.4g} +- {err:.2g} {unit} > 0 ({method})"
     else:
         label = "regular"
         why = (
             f"no period <= 50 but lambda1 = {lam:.3g} +- {err:.2g} {unit} is not positive "
-            f"beyond 3 errors ({method}): quasi-periodic or a slowly converging periodic orbit"
+            f"beyond its uncertainty ({method}): quasi-periodic or a slowly converging "
+            "periodic orbit"
         )
     return Evidence(label, None, lam, err, unit, why)
 
@@ -759,12 +768,6 @@ class ManifestRow:
         return [text(getattr(self, key)) for key in MANIFEST_COLUMNS]
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 def build_set(
     out: str | os.PathLike = "data_synthetic",
     *,
@@ -791,7 +794,7 @@ def build_set(
                 fname = file_name(generator, level, fmt)
                 if progress is not None:
                     progress(fname)
-                _atomic_write(out / fname, generate(name, level, seed=seed, size=size, fmt=fmt))
+                atomic_write(out / fname, generate(name, level, seed=seed, size=size, fmt=fmt))
                 rows.append(
                     ManifestRow(
                         file=fname,
@@ -825,7 +828,7 @@ def build_set(
     writer.writerow(MANIFEST_COLUMNS)
     for row in rows:
         writer.writerow(row.as_row())
-    _atomic_write(out / "manifest.csv", buffer.getvalue().encode())
+    atomic_write(out / "manifest.csv", buffer.getvalue().encode(), what="--out")
     return rows
 
 

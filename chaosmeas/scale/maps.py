@@ -7,11 +7,11 @@ p-periodic solutions) and the largest Lyapunov exponent lambda1 (saltation-matri
 Benettin method, :mod:`chaosmeas.sim.lyapunov`), with the verdict periodic /
 quasi-periodic / chaotic read off lambda1 and its uncertainty.
 
-Every point runs the same protocol from the scene's initial state: ``transient`` periods
-discarded (forcing periods 2 pi/eta for forced scenes, natural periods 2 pi otherwise, as
-in ``chaosmeas lyapunov``), then ``section_points`` section points for the period and,
-from the same state, ``lyapunov_periods`` periods for lambda1. The transient is shared,
-so a point costs one transient, not two.
+Every point runs the protocol of :mod:`chaosmeas.sim.protocols` from the scene's initial
+state: ``transient`` forcing periods (forced scenes) or section crossings (autonomous
+ones) discarded, then ``section_points`` section points for the period and, from the
+state where they end, ``lyapunov_periods`` periods for lambda1 (forcing periods, or
+natural periods 2 pi). The transient is shared, so a point costs one transient, not two.
 
 Distribution: the grid (flat index k = j * n_x + i, x fastest) is cut into chunks of
 ``chunk_size`` points; a chunk is one Dask task that runs the numba engine over its points
@@ -29,19 +29,24 @@ from __future__ import annotations
 import json
 import math
 import os
-import threading
 import time
 import uuid
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
+from chaosmeas._files import atomic_open, atomic_write
 from chaosmeas.errors import ChaosmeasError, InputError, SimulationError
-from chaosmeas.sim.scene import Scene
+from chaosmeas.scale.progress import progress_bar
+
+if TYPE_CHECKING:  # the command line builds its parser from MapSettings: no numpy there
+    import numpy as np
+
+    from chaosmeas.sim.scene import Scene
 
 __all__ = [
+    "MOTION_COLOURS",
     "QUANTITIES",
     "GridAxis",
     "MapRun",
@@ -50,6 +55,7 @@ __all__ = [
     "map_chunk",
     "map_figure",
     "map_point",
+    "motion_of",
     "parse_axis",
     "read_map",
     "serial_map",
@@ -71,9 +77,6 @@ RESULT_COLUMNS = (
     "error",
     "cpu_seconds",
 )
-# autonomous scenes: the event section is searched for at most this many natural periods
-# per wanted section point (a parameter value may stop the motion from ever sticking)
-_MAX_PERIODS_PER_SECTION_POINT = 200
 
 
 @dataclass(frozen=True)
@@ -92,6 +95,8 @@ class GridAxis:
 
     @property
     def values(self) -> np.ndarray:
+        import numpy as np
+
         return np.linspace(self.start, self.stop, self.n)
 
 
@@ -99,8 +104,9 @@ class GridAxis:
 class MapSettings:
     """What every point computes (see the module docstring for the protocol).
 
-    ``transient`` and ``lyapunov_periods`` count forcing periods (forced scenes) or natural
-    periods 2 pi (autonomous ones). ``period`` is the smallest p <= ``max_period`` found in
+    ``transient`` counts forcing periods (forced scenes) or section crossings (autonomous
+    ones), as ``--transient`` does everywhere; ``lyapunov_periods`` forcing periods or
+    natural periods 2 pi. ``period`` is the smallest p <= ``max_period`` found in
     ``section_points`` section points (0: none; after a short transient that means "not
     periodic yet", not chaos). lambda1's uncertainty is twice the standard error of
     ``n_blocks`` block estimates.
@@ -208,9 +214,8 @@ def map_point(scene: Scene, settings: MapSettings) -> dict:
     refuses) becomes ``classification = "error"`` with the message, not an exception: one
     bad point must not lose a chunk.
     """
-    from chaosmeas.sim.engine import simulate
     from chaosmeas.sim.lyapunov import lyapunov_spectrum
-    from chaosmeas.sim.period import detect_period
+    from chaosmeas.sim.protocols import section_period
 
     result = {
         "period": None,
@@ -223,25 +228,14 @@ def map_point(scene: Scene, settings: MapSettings) -> dict:
     try:
         model = scene.build_model()
         options = scene.integrator_options()
-        period_length = 2.0 * math.pi / model.eta if model.forced else 2.0 * math.pi
-        t, y = 0.0, scene.y0
-        if settings.transient > 0:
-            warm = simulate(model, y, settings.transient * period_length, options=options,
-                            log_events=False)  # fmt: skip
-            t, y = warm.final_t, warm.final_y
-        if "period" in settings.quantities:
-            n = settings.section_points
-            if model.forced:
-                section = {"section_phase": scene.simulation.section_phase}
-                t_end = t + (n + 2) * period_length
-            else:
-                section = {"event_section_contact": scene.simulation.section_mass - 1}
-                t_end = t + _MAX_PERIODS_PER_SECTION_POINT * n * period_length
-            run = simulate(model, y, t_end, t0=t, options=options, log_events=False,
-                           section_target=n, **section)  # fmt: skip
-            points = run.section_y[:n]
-            found = detect_period(points, settings.max_period) if len(points) >= 2 else None
-            result["period"] = int(found or 0)
+        wants_period = "period" in settings.quantities
+        run = section_period(
+            model, scene.y0, settings.transient, settings.section_points if wants_period else 0,
+            max_period=settings.max_period, section=scene.section, options=options,
+        )  # fmt: skip
+        if wants_period:
+            result["period"] = int(run.period or 0)
+        t, y = run.final_t, run.final_y
         if "lambda1" in settings.quantities:
             spectrum = lyapunov_spectrum(
                 model, y, periods=settings.lyapunov_periods, transient_periods=0.0, t0=t,
@@ -261,6 +255,8 @@ def map_point(scene: Scene, settings: MapSettings) -> dict:
 
 def map_chunk(scene: Scene, x: GridAxis, y: GridAxis, settings: MapSettings, chunk: int) -> dict:
     """Columns (numpy arrays and lists) of the points of chunk number ``chunk``."""
+    import numpy as np
+
     n_points = x.n * y.n
     first, last = _chunk_bounds(n_points, settings.chunk_size, chunk)
     points = np.arange(first, last, dtype=np.int64)
@@ -274,6 +270,8 @@ def map_chunk(scene: Scene, x: GridAxis, y: GridAxis, settings: MapSettings, chu
 
 
 def _columns(points, ix, iy, x, y, xs, ys, rows, label) -> dict:
+    import numpy as np
+
     return {
         "point": points,
         "ix": ix.astype(np.int32),
@@ -294,6 +292,7 @@ def serial_map(scene: Scene, x: GridAxis, y: GridAxis, settings: MapSettings):
     """The same map computed point by point in this process, without Dask (a reference
     for tests and the benchmark's one-core cost). Returns a DataFrame like :func:`read_map`.
     """
+    import numpy as np
 
     _check_axes(scene, x, y)
     rows, ixs, iys = [], [], []
@@ -343,15 +342,6 @@ def _manifest(scene: Scene, x: GridAxis, y: GridAxis, settings: MapSettings) -> 
     )
 
 
-def _atomic_bytes(path: Path, write: Callable[[Path], None]) -> None:
-    temporary = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
-    try:
-        write(temporary)
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
-
-
 def _prepare_dataset(out: Path, manifest: dict) -> None:
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} is a file; a map is a folder of Parquet parts")
@@ -375,7 +365,7 @@ def _prepare_dataset(out: Path, manifest: dict) -> None:
     except OSError as exc:
         raise InputError(f"cannot create --out {out}: {exc.strerror or exc}") from None
     text = json.dumps(manifest, indent=2)
-    _atomic_bytes(found, lambda p: p.write_text(text + "\n", encoding="utf-8"))
+    atomic_write(found, text + "\n", what="--out")
 
 
 def _part_name(chunk: int) -> str:
@@ -404,7 +394,8 @@ def _write_part(out: Path, chunk: int, columns: dict) -> None:
     import pyarrow.parquet as pq
 
     table = _table(columns)
-    _atomic_bytes(out / _part_name(chunk), lambda p: pq.write_table(table, p))
+    with atomic_open(out / _part_name(chunk), "wb", what="--out") as stream:
+        pq.write_table(table, stream)
 
 
 def read_map(path: str | os.PathLike):
@@ -443,6 +434,7 @@ def compute_map(
     killed more often than Dask retries) is not written; the others are, and a
     SimulationError then says how many are missing: rerunning computes only those.
     """
+    import numpy as np
     from distributed import as_completed
 
     _check_axes(scene, x, y)
@@ -458,11 +450,12 @@ def compute_map(
         client.submit(map_chunk, scene, x, y, settings, c, key=f"map-chunk-{token}-{c}"): c
         for c in todo
     }
-    bar = _progress_bar(list(futures)) if progress and futures else None
+    bar = progress_bar(len(futures), "map", "chunk", enabled=progress)
     failed: list[tuple[int, BaseException]] = []
     cpu, n_errors, written, n_new = 0.0, 0, 0, 0
     for future in as_completed(futures):
         chunk = futures[future]
+        bar.update(1)
         try:
             columns = future.result()
         except Exception as exc:  # reported below, the other chunks go on
@@ -477,8 +470,7 @@ def compute_map(
         n_errors += sum(c == "error" for c in columns["classification"])
         if on_chunk is not None:
             on_chunk(chunk, written)
-    if bar is not None:
-        bar.join(timeout=5.0)
+    bar.close()
     if failed:
         chunk, exc = failed[0]
         raise SimulationError(
@@ -499,67 +491,109 @@ def compute_map(
     )
 
 
-def _progress_bar(futures) -> threading.Thread:
-    """Dask's console progress bar, which blocks until its futures finish; on a thread,
-    so the client meanwhile writes every chunk as it arrives."""
-    from distributed import progress
-
-    thread = threading.Thread(
-        target=progress, args=(futures,), kwargs={"notebook": False}, daemon=True
-    )
-    thread.start()
-    return thread
-
-
 # --------------------------------------------------------------------------------------
 # the figure
 # --------------------------------------------------------------------------------------
-def map_figure(table, x_name: str, y_name: str, *, title: str | None = None):
-    """Period and lambda1 over the grid, one panel each (those present in ``table``).
+MOTION_COLOURS = {
+    "chaotic": "black",
+    "quasi-periodic": "#e7298a",
+    "no period found": "0.82",
+    "error": "white",
+}
+"""Colours of the cells that are not p-periodic in :func:`map_figure`."""
 
-    Period 0 ("none <= max_period") is grey; lambda1 uses a diverging colour scale centred
-    on 0, so chaos (lambda1 > 0) and attraction (lambda1 < 0) read apart at a glance.
+# one qualitative colour per period, none of them black, grey, white or the torus pink
+_PERIOD_COLOURS = (
+    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#bcbd22", "#17becf",
+    "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5", "#c49c94", "#dbdb8d", "#9edae5",
+)  # fmt: skip
+
+
+def motion_of(period, classification: str) -> str:
+    """What a map cell shows: "p = k" when the section repeats with period k, else the
+    verdict of lambda1 ("chaotic", "quasi-periodic"), "no period found" (lambda1 < 0 but
+    no period <= max_period yet, or lambda1 not computed) or "error"."""
+    if classification == "error":
+        return "error"
+    if period is not None and period == period and int(period) > 0:
+        return f"p = {int(period)}"
+    if classification in ("chaotic", "quasi-periodic"):
+        return classification
+    return "no period found"
+
+
+def map_figure(table, x_name: str, y_name: str, *, title: str | None = None):
+    """The motion and lambda1 over the grid, one panel each (those present in ``table``).
+
+    The motion panel has a discrete colour per period found (labelled "p = k" in the
+    legend), black for chaos (lambda1 above its uncertainty), pink for quasi-periodic
+    motion (lambda1 zero within it), light grey where no period was found and lambda1 says
+    neither (:func:`motion_of`). The lambda1 panel is diverging around 0 with each side
+    scaled to its own extreme, so a weakly chaotic cell is as red as the most chaotic one
+    is, not washed out by a strongly attracting one.
     """
+    import numpy as np
     from matplotlib import colors
     from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
 
     from chaosmeas.sim.plots import parameter_label
 
     nx, ny = int(table["ix"].max()) + 1, int(table["iy"].max()) + 1
     xs = np.sort(table[x_name].unique())
     ys = np.sort(table[y_name].unique())
-    extent = _extent(xs), _extent(ys)
+    extent = (*_extent(xs), *_extent(ys))
     panels = []
-    if table["period"].notna().any():
-        panels.append("period")
-    if np.isfinite(table["lambda1"].to_numpy(dtype=float)).any():
+    if table["period"].notna().any() or (table["classification"] != "").any():
+        panels.append("motion")
+    lam = table["lambda1"].to_numpy(dtype=float, na_value=np.nan)
+    if np.isfinite(lam).any():
         panels.append("lambda1")
-    fig = Figure(figsize=(5.2 * max(1, len(panels)), 4.2), layout="constrained")
+    fig = Figure(figsize=(5.6 * max(1, len(panels)), 4.4), layout="constrained")
     axes = fig.subplots(1, max(1, len(panels)), squeeze=False)[0]
+    ix, iy = table["ix"].to_numpy(), table["iy"].to_numpy()
     for ax, quantity in zip(axes, panels):
-        grid = np.full((ny, nx), np.nan)
-        values = table[quantity].to_numpy(dtype=float, na_value=np.nan)
-        grid[table["iy"].to_numpy(), table["ix"].to_numpy()] = values
-        if quantity == "period":
-            top = max(1, int(np.nanmax(grid)))
-            cmap = colors.ListedColormap(
-                ["0.8", *[f"C{k % 10}" for k in range(top)]], name="periods"
-            )
-            norm = colors.BoundaryNorm(np.arange(-0.5, top + 1.0), cmap.N)
-            image = ax.imshow(grid, origin="lower", aspect="auto", cmap=cmap, norm=norm,
-                              extent=(*extent[0], *extent[1]), interpolation="nearest")  # fmt: skip
-            fig.colorbar(image, ax=ax, label="period p (0: none found)")
+        if quantity == "motion":
+            motions = [
+                motion_of(p, c)
+                for p, c in zip(table["period"].tolist(), table["classification"].tolist())
+            ]
+            periods = sorted({int(m[4:]) for m in motions if m.startswith("p = ")})
+            labels = [f"p = {p}" for p in periods] + [
+                m for m in MOTION_COLOURS if m in set(motions)
+            ]
+            palette = [_PERIOD_COLOURS[i % len(_PERIOD_COLOURS)] for i in range(len(periods))]
+            palette += [MOTION_COLOURS[m] for m in labels[len(periods) :]]
+            code = {label: i for i, label in enumerate(labels)}
+            grid = np.full((ny, nx), np.nan)
+            grid[iy, ix] = [code[m] for m in motions]
+            cmap = colors.ListedColormap(palette or ["0.82"], name="motion")
+            norm = colors.BoundaryNorm(np.arange(-0.5, len(palette) + 0.5), cmap.N)
+            ax.imshow(grid, origin="lower", aspect="auto", cmap=cmap, norm=norm,
+                      extent=extent, interpolation="nearest")  # fmt: skip
+            handles = [
+                Patch(facecolor=c, edgecolor="0.3", linewidth=0.5, label=label)
+                for label, c in zip(labels, palette)
+            ]
+            ax.legend(handles=handles, title="motion", loc="upper left",
+                      bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)  # fmt: skip
+            ax.set_title("period on the section, else verdict of $\\lambda_1$")
         else:
+            grid = np.full((ny, nx), np.nan)
+            grid[iy, ix] = lam
             finite = grid[np.isfinite(grid)]
-            bound = max(float(np.max(np.abs(finite))), 1e-12)
-            grid = np.where(np.isneginf(grid), -bound, grid)
+            low = min(float(np.min(finite)), -1e-12)
+            high = max(float(np.max(finite)), 1e-12)
+            grid = np.where(np.isneginf(grid), low, grid)
             image = ax.imshow(grid, origin="lower", aspect="auto", cmap="RdBu_r",
-                              norm=colors.TwoSlopeNorm(0.0, -bound, bound),
-                              extent=(*extent[0], *extent[1]), interpolation="nearest")  # fmt: skip
-            fig.colorbar(image, ax=ax, label=r"$\lambda_1$ (per unit time)")
+                              norm=colors.TwoSlopeNorm(0.0, low, high), extent=extent,
+                              interpolation="nearest")  # fmt: skip
+            bar = fig.colorbar(image, ax=ax, label=r"$\lambda_1$ (per unit of model time)")
+            bar.set_ticks([low, low / 2, 0.0, high / 2, high])
+            bar.ax.axhline(0.0, color="k", lw=0.8)
+            ax.set_title("largest Lyapunov exponent (red: > 0)")
         ax.set_xlabel(parameter_label(x_name))
         ax.set_ylabel(parameter_label(y_name))
-        ax.set_title(quantity)
     if title:
         fig.suptitle(title)
     return fig

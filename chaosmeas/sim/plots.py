@@ -45,7 +45,9 @@ PARAMETER_LABELS = {
     "ratio": r"damping ratio $\zeta$",
 }
 
-_TIME_LABEL = r"$\tau = \omega_0 t$ / s"
+TIME_LABEL = r"$\tau = \omega_0 t$ (dimensionless)"
+"""The time axis of the paper's models: tau is a phase, it has no unit (a model's own
+label, e.g. tau = omega2 t for model B or t / s for the structures, is passed in)."""
 
 
 def state_label(name: str) -> str:
@@ -64,25 +66,7 @@ def _masses(state_names: Sequence[str]) -> list[tuple[int, int]]:
     return [(i, i + 1) for i in range(0, len(state_names), 2)]
 
 
-def plot_time_history(
-    t: np.ndarray,
-    y: np.ndarray,
-    state_names: Sequence[str],
-    *,
-    title: str | None = None,
-    measured: tuple[np.ndarray, np.ndarray, str] | None = None,
-) -> Figure:
-    """One panel per state variable against time; optionally the measured signal on top.
-
-    ``measured`` is (t, x, quantity) of a measurement chain's output, drawn as dots over
-    the state it observes so drift, noise and quantisation are visible against the truth.
-    """
-    fig = Figure(figsize=(8.0, 1.8 * len(state_names) + 0.6), layout="constrained")
-    _draw_time_history(fig, t, y, state_names, title=title, measured=measured)
-    return fig
-
-
-def _draw_time_history(fig, t, y, state_names, *, title=None, measured=None):
+def _draw_time_history(fig, t, y, state_names, *, title=None, measured=None, time_label=None):
     y = np.asarray(y)
     names = list(state_names)
     axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
@@ -92,7 +76,7 @@ def _draw_time_history(fig, t, y, state_names, *, title=None, measured=None):
         if measured is not None and measured[2] == name:
             ax.plot(measured[0], measured[1], ".", ms=1.5, color="C3", label="measured")
             ax.legend(loc="upper right", fontsize="small")
-    axes[-1].set_xlabel(_TIME_LABEL)
+    axes[-1].set_xlabel(time_label or TIME_LABEL)
     if title:
         fig.suptitle(title)
 
@@ -175,21 +159,35 @@ def plot_bifurcation(
     param_name: str,
     *,
     title: str | None = None,
+    lambda1: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> Figure:
     """Section displacements against the swept parameter, one small dot per point.
 
     ``param`` holds the parameter value of each row of ``points`` (shape (N, n_state)),
     as in the bifurcation CSV. One panel per mass (x1, and x3 for model B: figure 11).
+    ``lambda1`` = (values, lambda1, uncertainty) adds lambda1 against the parameter
+    underneath, the standard figure of the non-smooth literature (e.g. Leine & Nijmeijer
+    2004).
     """
     param = np.asarray(param, dtype=float)
     points = np.asarray(points, dtype=float).reshape(param.size, len(state_names))
     pairs = _masses(state_names)
-    fig = Figure(figsize=(8.0, 3.4 * len(pairs) + 0.4), layout="constrained")
-    axes = fig.subplots(len(pairs), 1, sharex=True, squeeze=False)[:, 0]
+    rows = len(pairs) + (lambda1 is not None)
+    height = (3.4 if lambda1 is None else 2.8) * rows + 0.4
+    fig = Figure(figsize=(8.0, height), layout="constrained")
+    axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     for ax, (q, _) in zip(axes, pairs):
         # rasterised: a sweep has 10^4-10^5 dots and a vector file of them is unusable
         ax.plot(param, points[:, q], ".", ms=1.0, color="k", alpha=0.6, rasterized=True)
         ax.set_ylabel(state_label(state_names[q]) + " (section)")
+    if lambda1 is not None:
+        values, lam, err = (np.asarray(a, dtype=float) for a in lambda1)
+        ax = axes[-1]
+        finite = np.isfinite(lam)
+        ax.axhline(0.0, color="0.5", lw=0.8)
+        ax.errorbar(values[finite], lam[finite], yerr=err[finite], fmt=".-", ms=3, lw=0.8,
+                    color="C3")  # fmt: skip
+        ax.set_ylabel(r"$\lambda_1$ (per unit time)")
     axes[-1].set_xlabel(parameter_label(param_name))
     if title:
         fig.suptitle(title)
@@ -206,11 +204,17 @@ def plot_run(
     section: str = "",
     title: str | None = None,
     measured: tuple[np.ndarray, np.ndarray, str] | None = None,
+    time_label: str | None = None,
 ) -> Figure:
-    """One page of a run: time history on top, phase plane and Poincare section below."""
+    """One page of a run: time history on top, phase plane and Poincare section below.
+
+    ``measured`` is (t, x, quantity) of a measurement chain's output, drawn as dots over
+    the state it observes so drift, noise and quantisation are visible against the truth.
+    ``time_label`` labels the time axis (default :data:`TIME_LABEL`).
+    """
     fig = Figure(figsize=(10.0, 1.6 * len(state_names) + 4.6), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=[1.6 * len(state_names), 4.4])
-    _draw_time_history(top, t, y, state_names, measured=measured)
+    _draw_time_history(top, t, y, state_names, measured=measured, time_label=time_label)
     has_section = section_y is not None and np.asarray(section_y).size > 0
     if has_section:
         left, right = bottom.subfigures(1, 2)

@@ -39,7 +39,7 @@ import copy
 import difflib
 import math
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -49,127 +49,58 @@ import numpy as np
 
 from chaosmeas.errors import InputError, SceneError
 from chaosmeas.sim.measurement import EFFECTS, MeasurementChain
+from chaosmeas.sim.models.registry import (
+    Key,
+    any_real,
+    model_names,
+    model_spec,
+    non_negative,
+    positive,
+)
 
-MODELS = ("violin", "A", "B", "beam_C", "plate_D")
-# modal surrogates of the paper's continuous systems (chaosmeas.sim.models.continuous): geometry at
-# the documented defaults, belt load F_N (N) and speed v0 (m/s) set by the scene
-STRUCTURE_MODES = {"beam_C": 3, "plate_D": 4}
+MODELS = model_names()
 FRICTION_LAWS = ("I", "II")
 
 
 # --------------------------------------------------------------------------------------
-# the schema: which keys each table takes, their type and physical range
+# the schema: which keys each table takes, their type and physical range (the models'
+# own tables come from chaosmeas.sim.models.registry)
 # --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Key:
-    """One key of a scene table: its type, whether it must be given, its physical range."""
-
-    meaning: str
-    kind: type = float
-    required: bool = True
-    check: Callable[[float], bool] | None = None
-    requirement: str = ""
-
-
-def _positive(meaning: str, required: bool = True) -> _Key:
-    return _Key(meaning, float, required, lambda v: v > 0, "> 0")
-
-
-def _non_negative(meaning: str, required: bool = True) -> _Key:
-    return _Key(meaning, float, required, lambda v: v >= 0, ">= 0")
-
-
-def _any_real(meaning: str, required: bool = True) -> _Key:
-    return _Key(meaning, float, required)
-
-
-_FRICTION: dict[str, dict[str, _Key]] = {
+_FRICTION: dict[str, dict[str, Key]] = {
     "I": {
-        "mu0": _non_negative("static friction coefficient"),
-        "mu": _non_negative("kinetic friction coefficient"),
+        "mu0": non_negative("static friction coefficient"),
+        "mu": non_negative("kinetic friction coefficient"),
     },
     "II": {
-        "mu0": _non_negative("static friction coefficient mu(0)"),
-        "mu1": _non_negative("kinetic friction coefficient at large slip"),
+        "mu0": non_negative("static friction coefficient mu(0)"),
+        "mu1": non_negative("kinetic friction coefficient at large slip"),
         # lambda < 0 puts a pole into mu(v_r), alpha < 0 makes friction negative when fast
-        "lambda": _non_negative("decay rate of the falling characteristic, s/m"),
-        "alpha": _non_negative("quadratic rise of the characteristic, s^2/m^2"),
+        "lambda": non_negative("decay rate of the falling characteristic, s/m"),
+        "alpha": non_negative("quadratic rise of the characteristic, s^2/m^2"),
     },
 }
-
-_VIOLIN_PARAMETERS = {
-    "v0": _positive("belt speed, m/s (the belt moves towards +x)"),
-    "FN_over_c": _non_negative("normal force over spring stiffness F_N/c, m"),
-    "omega0": _positive("natural angular frequency sqrt(c/m), rad/s"),
-}
-
-_PARAMETERS: dict[str, dict[str, _Key]] = {
-    "violin": _VIOLIN_PARAMETERS,
-    "A": _VIOLIN_PARAMETERS,
-    "B": {
-        "v0": _positive("belt speed, m/s (the belt moves towards +x)"),
-        "FN1_over_c2": _non_negative("normal force on mass 1 over c2, m"),
-        "FN2_over_c2": _non_negative("normal force on mass 2 over c2, m"),
-        "kappa": _non_negative("stiffness ratio c1/c2"),
-        "gamma": _positive("mass ratio m1/m2"),
-        "delta": _non_negative("damping ratio d1/d2"),
-        "D": _non_negative("damping measure d2/(2 sqrt(c2 m2))"),
-        "omega2": _positive("natural angular frequency sqrt(c2/m2), rad/s"),
-    },
-}
-
-for _structure in STRUCTURE_MODES:
-    _PARAMETERS[_structure] = {
-        "FN": _non_negative("normal force of the belt on the structure, N"),
-        "v0": _positive("belt speed, m/s"),
-    }
-
-_EXCITATION = {
-    "u0": _non_negative("excitation amplitude, m"),
-    "eta": _positive("frequency ratio Omega/omega0"),
-}
-
-_DAMPING = {"ratio": _non_negative("viscous damping ratio d/(2 sqrt(c m))")}
-
-_INITIAL: dict[str, dict[str, _Key]] = {
-    "violin": {"x1": _any_real("initial displacement"), "x2": _any_real("initial velocity")},
-    "A": {"x1": _any_real("initial displacement"), "x2": _any_real("initial velocity")},
-    "B": {
-        "x1": _any_real("initial displacement of mass 1"),
-        "x2": _any_real("initial velocity of mass 1"),
-        "x3": _any_real("initial displacement of mass 2"),
-        "x4": _any_real("initial velocity of mass 2"),
-    },
-}
-
-for _structure, _n_modes in STRUCTURE_MODES.items():
-    _INITIAL[_structure] = {
-        name: _any_real(f"initial modal {'velocity' if name.endswith('_dot') else 'coordinate'}")
-        for i in range(1, _n_modes + 1)
-        for name in (f"q{i}", f"q{i}_dot")
-    }
 
 _INTEGRATOR = {
-    "rtol": _positive("relative error tolerance per step", required=False),
-    "atol": _positive("absolute error tolerance per step", required=False),
-    "event_tol": _positive("time tolerance of located stick/slip transitions", required=False),
-    "h_max": _positive("largest step", required=False),
-    "max_events_per_time": _positive("chattering guard: events per unit time", required=False),
-    "max_steps": _Key("step budget", int, False, lambda v: v > 0, "> 0"),
+    "rtol": positive("relative error tolerance per step", required=False),
+    "atol": positive("absolute error tolerance per step", required=False),
+    "event_tol": positive("time tolerance of located stick/slip transitions", required=False),
+    "h_max": positive("largest step", required=False),
+    "max_events_per_time": positive("chattering guard: events per unit time", required=False),
+    "max_steps": Key("step budget", int, False, lambda v: v > 0, "> 0"),
 }
 
 INTEGRATOR_DEFAULTS = "those of chaosmeas.sim.engine.IntegratorOptions"
 """Keys absent from ``[integrator]`` take the engine's documented defaults."""
 
 _SIMULATION = {
-    "duration": _positive("simulated time after the transient", required=False),
-    "sample_rate": _positive("uniform samples per unit time", required=False),
-    "transient": _non_negative("time simulated before anything is recorded", required=False),
-    "section_phase": _any_real("forcing phase of the Poincare section, rad", required=False),
-    "section_mass": _Key("mass whose stick->slip transitions form the section", int, False),
+    "duration": positive("simulated time after the transient", required=False),
+    "sample_rate": positive("uniform samples per unit time", required=False),
+    "transient": non_negative("time simulated before anything is recorded", required=False),
+    "section_phase": any_real("forcing phase of the Poincare section, rad", required=False),
+    "section_mass": Key("mass whose stick->slip transitions form the section", int, False),
 }
 
-_MEASUREMENT = {"quantity": _Key("observed state variable or observable of the model", str)}
+_MEASUREMENT = {"quantity": Key("observed state variable or observable of the model", str)}
 
 
 def _observables(model: str) -> dict[str, dict[str, str]]:
@@ -181,23 +112,23 @@ def _observables(model: str) -> dict[str, dict[str, str]]:
 
 # Effect keys as written in a scene; each effect's required keys are required here even where
 # the Python function has a default, because a scene must say what it measures.
-_EFFECT_KEYS: dict[str, dict[str, _Key]] = {
+_EFFECT_KEYS: dict[str, dict[str, Key]] = {
     "noise": {
-        "seed": _Key("random seed", int),
-        "std": _non_negative("absolute noise standard deviation", required=False),
-        "relative_std": _non_negative("noise std over the signal's std", required=False),
+        "seed": Key("random seed", int),
+        "std": non_negative("absolute noise standard deviation", required=False),
+        "relative_std": non_negative("noise std over the signal's std", required=False),
     },
-    "quantisation": {"step": _positive("quantisation step (e.g. 7.91e-8 m: HeNe fringe/8)")},
+    "quantisation": {"step": positive("quantisation step (e.g. 7.91e-8 m: HeNe fringe/8)")},
     "drift": {
-        "rate": _any_real("linear drift per unit time", required=False),
-        "amplitude": _any_real("sinusoidal drift amplitude", required=False),
-        "period": _positive("sinusoidal drift period", required=False),
+        "rate": any_real("linear drift per unit time", required=False),
+        "amplitude": any_real("sinusoidal drift amplitude", required=False),
+        "period": positive("sinusoidal drift period", required=False),
     },
     "lowpass": {
-        "cutoff": _positive("-3 dB frequency"),
-        "order": _Key("Butterworth order", int, True, lambda v: v >= 1, ">= 1"),
+        "cutoff": positive("-3 dB frequency"),
+        "order": Key("Butterworth order", int, True, lambda v: v >= 1, ">= 1"),
     },
-    "sampling": {"rate": _positive("sampling rate")},
+    "sampling": {"rate": positive("sampling rate")},
 }
 assert set(_EFFECT_KEYS) == set(EFFECTS)
 
@@ -264,8 +195,29 @@ class Scene:
         return "excitation" in self.tables
 
     @property
+    def spec(self):
+        """The model's :class:`~chaosmeas.sim.models.registry.ModelSpec`."""
+        return model_spec(self.model_name)
+
+    @property
     def state_names(self) -> tuple[str, ...]:
-        return tuple(_INITIAL[self.model_name])
+        return self.spec.state_names
+
+    @property
+    def state_units(self) -> tuple[str, ...]:
+        """Units of the state variables, in order (m, m/s for the paper's models)."""
+        units = self.spec.state_units
+        return tuple(units[name] for name in self.state_names)
+
+    @property
+    def section(self):
+        """The scene's :class:`~chaosmeas.sim.protocols.Section`: forcing phase
+        ``section_phase`` of a forced scene, stick -> slip of ``section_mass`` otherwise."""
+        from chaosmeas.sim.protocols import Section
+
+        if self.is_forced:
+            return Section(phase=self.simulation.section_phase)
+        return Section(contact=self.simulation.section_mass - 1)
 
     @property
     def y0(self) -> np.ndarray:
@@ -282,10 +234,7 @@ class Scene:
     @property
     def stick_velocity(self) -> float:
         """The stick line x2 = v0/omega0 (v0/omega2 for model B) in state units."""
-        p = self.tables["parameters"]
-        if self.model_name in STRUCTURE_MODES:
-            return p["v0"]  # the contact point's velocity at stick, m/s (not a state)
-        return p["v0"] / (p["omega2"] if self.model_name == "B" else p["omega0"])
+        return self.spec.stick_velocity(self.tables["parameters"])
 
     # ---- building the physics --------------------------------------------------------
     def build_friction(self):
@@ -298,43 +247,9 @@ class Scene:
         return friction.LawII(mu0=f["mu0"], mu1=f["mu1"], lam=f["lambda"], alpha=f["alpha"])
 
     def build_model(self):
-        """The :class:`~chaosmeas.sim.models.paper.StickSlipModel` this scene describes."""
-        from chaosmeas.sim.models import paper as models
-
-        p = self.tables["parameters"]
-        law = self.build_friction()
-        damping_ratio = self.tables.get("damping", {}).get("ratio")
-        if self.model_name in STRUCTURE_MODES:
-            from chaosmeas.sim.models import continuous
-
-            build = continuous.beam_c if self.model_name == "beam_C" else continuous.plate_d
-            return build(p["FN"], p["v0"], friction=law)
-        if self.model_name == "violin":
-            return models.violin_model(
-                p["v0"], p["FN_over_c"], p["omega0"], law, damping_ratio=damping_ratio
-            )
-        if self.model_name == "A":
-            excitation = self.tables.get("excitation", {})
-            return models.model_a(
-                p["v0"],
-                p["FN_over_c"],
-                p["omega0"],
-                law,
-                u0=excitation.get("u0"),
-                eta=excitation.get("eta"),
-                damping_ratio=damping_ratio,
-            )
-        return models.model_b(
-            p["v0"],
-            p["FN1_over_c2"],
-            p["FN2_over_c2"],
-            p["kappa"],
-            p["gamma"],
-            p["delta"],
-            p["D"],
-            p["omega2"],
-            law,
-        )
+        """The :class:`~chaosmeas.sim.models.paper.StickSlipModel` this scene describes,
+        built by its registry entry."""
+        return self.spec.build(self.tables, self.build_friction())
 
     def observable(self, model=None):
         """The :class:`~chaosmeas.sim.measurement.Observable` the ``[measurement]`` names,
@@ -371,6 +286,11 @@ class Scene:
     def resolve(self, name: str) -> str:
         """The dotted ``table.key`` a name refers to (bare names must be unique)."""
         return _resolve(self, name)
+
+    def meaning(self, name: str) -> str:
+        """What a parameter is, with its unit ("frequency ratio Omega/omega0")."""
+        table, key = self.resolve(name).split(".")
+        return _settable_schemas(self)[table][key].meaning
 
     def value(self, name: str) -> float:
         """The current value of a parameter given by bare or dotted name."""
@@ -451,15 +371,10 @@ def scene_from_dict(raw: Mapping[str, Any], source: str | None = None) -> Scene:
         if key not in _TOP_LEVEL and key not in _TABLES:
             _unknown(where, key, (*_TOP_LEVEL, *_TABLES), "at the top level")
     if "model" not in raw:
-        raise SceneError(f'{where}: missing key "model"; add model = "violin", "A" or "B"')
+        choices = ", ".join(f'"{m}"' for m in MODELS)
+        raise SceneError(f'{where}: missing key "model"; add model = one of {choices}')
     model = raw["model"]
-    if model not in MODELS:
-        hint = _nearest(str(model), MODELS)
-        raise SceneError(
-            f"{where}: model = {model!r} is not a model"
-            + (f"; did you mean {hint!r}?" if hint else "")
-            + ' (choose "violin", "A" or "B")'
-        )
+    spec = model_spec(model, where)
     title = raw.get("title")
     if title is not None and not isinstance(title, str):
         raise SceneError(f"{where}: title must be a string")
@@ -468,12 +383,12 @@ def scene_from_dict(raw: Mapping[str, Any], source: str | None = None) -> Scene:
             raise SceneError(f"{where}: {table} must be a table; write it as [{table}]")
 
     # tables the model does not have, with the reason
-    if "excitation" in raw and model != "A":
+    if "excitation" in raw and not spec.takes_excitation:
         raise SceneError(
             f"{where}: model {model!r} has no [excitation]; the harmonically excited "
             'oscillator is model = "A" (remove the table or change the model)'
         )
-    if "damping" in raw and model in ("B", *STRUCTURE_MODES):
+    if "damping" in raw and not spec.takes_damping:
         raise SceneError(
             f"{where}: model {model} has no [damping] table; model B's damping is the "
             "parameter D (with delta) in [parameters], beam_C/plate_D have modal damping"
@@ -484,12 +399,10 @@ def scene_from_dict(raw: Mapping[str, Any], source: str | None = None) -> Scene:
 
     tables: dict[str, dict[str, Any]] = {}
     tables["friction"] = _friction(where, raw["friction"])
-    tables["parameters"] = _table(where, "parameters", raw["parameters"], _PARAMETERS[model])
-    if "excitation" in raw:
-        tables["excitation"] = _table(where, "excitation", raw["excitation"], _EXCITATION)
-    if "damping" in raw:
-        tables["damping"] = _table(where, "damping", raw["damping"], _DAMPING)
-    tables["initial"] = _table(where, "initial", raw["initial"], _INITIAL[model])
+    schemas = spec.settable_tables()
+    for table in ("parameters", "excitation", "damping", "initial"):
+        if table in raw:
+            tables[table] = _table(where, table, raw[table], schemas[table])
     integrator = _table(where, "integrator", raw.get("integrator", {}), _INTEGRATOR)
     simulation = _simulation(where, model, tables, raw.get("simulation", {}))
     measurement = None
@@ -500,7 +413,7 @@ def scene_from_dict(raw: Mapping[str, Any], source: str | None = None) -> Scene:
         model_name=model,
         title=title,
         tables=tables,
-        initial=tuple(tables["initial"][k] for k in _INITIAL[model]),
+        initial=tuple(tables["initial"][k] for k in spec.state_names),
         integrator=integrator,
         simulation=simulation,
         measurement=measurement,
@@ -545,12 +458,11 @@ def _unknown(where: str, key: str, valid, place: str) -> None:
 def _table_hint(model: str, table: str) -> str:
     if table == "friction":
         return 'add law = "I" with mu0, mu or law = "II" with mu0, mu1, lambda, alpha'
-    if table == "parameters":
-        return f"model {model} needs {', '.join(_PARAMETERS[model])}"
-    return f"model {model} needs {', '.join(_INITIAL[model])}"
+    schema = model_spec(model).settable_tables()[table]
+    return f"model {model} needs {', '.join(schema)}"
 
 
-def _number(where: str, label: str, value: Any, spec: _Key) -> Any:
+def _number(where: str, label: str, value: Any, spec: Key) -> Any:
     if spec.kind is str:
         if not isinstance(value, str):
             raise SceneError(f"{where}: {label} must be a string, got {value!r}")
@@ -578,7 +490,7 @@ def _number(where: str, label: str, value: Any, spec: _Key) -> Any:
 
 
 def _table(
-    where: str, table: str, given: Mapping[str, Any], schema: Mapping[str, _Key]
+    where: str, table: str, given: Mapping[str, Any], schema: Mapping[str, Key]
 ) -> dict[str, Any]:
     for key in given:
         if key not in schema:
@@ -625,7 +537,7 @@ def _simulation(
             f"{where}: simulation.section_phase needs a forcing phase but the scene has no "
             "[excitation]; autonomous scenes take section_mass instead"
         )
-    n_masses = 2 if model == "B" else 1
+    n_masses = model_spec(model).n_masses
     if "section_mass" in values:
         if forced:
             raise SceneError(
@@ -660,7 +572,7 @@ def _measurement(
         )
     quantity = _number(where, "measurement.quantity", rest["quantity"], _MEASUREMENT["quantity"])
     observables = _observables(model)
-    measurable = (*_INITIAL[model], *observables)
+    measurable = (*model_spec(model).state_names, *observables)
     if quantity not in measurable:
         hint = _nearest(quantity, measurable)
         raise SceneError(
@@ -671,7 +583,7 @@ def _measurement(
         )
     # an observable is taken at a position the scene names (metres, radians); a state is not
     where_keys = {
-        key: _Key(meaning, float) for key, meaning in observables.get(quantity, {}).items()
+        key: Key(meaning, float) for key, meaning in observables.get(quantity, {}).items()
     }
     values = _table(where, "measurement", rest, {**_MEASUREMENT, **where_keys})
     position = {k: v for k, v in values.items() if k != "quantity"}
@@ -755,17 +667,10 @@ def _resolve(scene: Scene, name: str) -> str:
     )
 
 
-def _settable_schemas(scene: Scene) -> dict[str, Mapping[str, _Key]]:
-    model = scene.model_name
-    schemas: dict[str, Mapping[str, _Key]] = {
+def _settable_schemas(scene: Scene) -> dict[str, Mapping[str, Key]]:
+    return {
         "friction": _FRICTION[scene.tables["friction"]["law"]],
-        "parameters": _PARAMETERS[model],
+        **scene.spec.settable_tables(),
+        "integrator": _INTEGRATOR,
+        "simulation": _SIMULATION,
     }
-    if model == "A":
-        schemas["excitation"] = _EXCITATION
-    if model in ("violin", "A"):
-        schemas["damping"] = _DAMPING
-    schemas["initial"] = _INITIAL[model]
-    schemas["integrator"] = _INTEGRATOR
-    schemas["simulation"] = _SIMULATION
-    return schemas

@@ -49,12 +49,14 @@ __all__ = [
     "SteelBeam",
     "beam_c",
     "beam_deflection",
+    "beam_of",
     "cantilever_beta_l",
     "cantilever_mode_shape",
     "observable",
     "plate_d",
     "plate_deflection",
     "plate_modes",
+    "plate_of",
 ]
 
 #: beta_n L of the first three cantilever modes, roots of cos(bL) cosh(bL) = -1 (textbook)
@@ -228,7 +230,8 @@ def beam_c(
     )
 
 
-def _beam_of(model: StickSlipModel) -> tuple[SteelBeam, int]:
+def beam_of(model: StickSlipModel) -> tuple[SteelBeam, int]:
+    """The beam (and number of modes) a beam C model was built from (its parameters)."""
     if model.name != "beam_C":
         raise InputError(f"model '{model.name}' is not a beam C model (built by beam_c)")
     p = model.parameters
@@ -248,7 +251,7 @@ def _beam_of(model: StickSlipModel) -> tuple[SteelBeam, int]:
 def beam_deflection(model: StickSlipModel, y: np.ndarray, x: float | None = None) -> np.ndarray:
     """Deflection z(x, t) = sum_n phi_n(x) q_n(t) in metres for states y (..., n_state);
     ``x`` defaults to the interferometer spot x_m."""
-    beam, n_modes = _beam_of(model)
+    beam, n_modes = beam_of(model)
     x = beam.measurement_position if x is None else float(x)
     shapes = beam.mode_shapes([x], n_modes)[:, 0]
     return np.asarray(y, dtype=np.float64)[..., 0::2] @ shapes
@@ -491,7 +494,7 @@ def plate_d(
     )
 
 
-def _plate_of(model: StickSlipModel) -> tuple[Plate, int]:
+def plate_of(model: StickSlipModel) -> tuple[Plate, int]:
     """The plate (and number of modes) a plate D model was built from (its parameters)."""
     if model.name != "plate_D":
         raise InputError(f"model '{model.name}' is not a plate D model (built by plate_d)")
@@ -514,7 +517,7 @@ def plate_deflection(
 ) -> np.ndarray:
     """Deflection z(r, theta, t) in metres for states y (..., n_state); r defaults to the
     interferometer radius."""
-    plate, n_modes = _plate_of(model)
+    plate, n_modes = plate_of(model)
     r = plate.measurement_radius if r is None else float(r)
     modes = plate_modes(plate)[:n_modes]
     shapes = np.array([float(m.radial(plate, r)) * math.cos(m.n * theta) for m in modes])
@@ -556,12 +559,12 @@ def observable(model: StickSlipModel, name: str, position: Mapping[str, float]) 
         )
     if model.name == "beam_C":
         x_m = float(position["x_m"])
-        beam, _ = _beam_of(model)
+        beam, _ = beam_of(model)
         # the spot must lie on the beam: the beam's own check, with its message
         dataclasses.replace(beam, measurement_position=x_m)
         return Observable(name, "m", functools.partial(_beam_deflection_at, model, x_m))
     r_m, theta_m = float(position["r_m"]), float(position["theta_m"])
-    plate, _ = _plate_of(model)
+    plate, _ = plate_of(model)
     # the spot must lie on the plate: the plate's own check, with its message
     dataclasses.replace(plate, measurement_radius=r_m)
     if not math.isfinite(theta_m):

@@ -266,51 +266,11 @@ def model_b(
     )
 
 
-_FRICTION_KEYS = {"mu0": "mu0", "mu": "mu", "mu1": "mu1", "lambda": "lam", "lam": "lam"}
-_FRICTION_KEYS["alpha"] = "alpha"
-
-
-def replace_parameter(model: StickSlipModel, name: str, value: float) -> StickSlipModel:
-    """The same paper model with one scene parameter (or friction key) changed.
-
-    Works for models built by :func:`violin_model`, :func:`model_a` and :func:`model_b`;
-    used by parameter sweeps. Friction keys: mu0, mu (law I), mu1, lambda, alpha (law II).
-    """
-    friction = model.friction
-    parameters = dict(model.parameters)
-    if name in _FRICTION_KEYS:
-        attribute = _FRICTION_KEYS[name]
-        if not hasattr(friction, attribute):
-            raise SceneError(
-                f"parameter '{name}' does not belong to friction law {type(friction).__name__}"
-            )
-        values = {key: getattr(friction, key) for key in friction.__dataclass_fields__}
-        values[attribute] = float(value)
-        friction = type(friction)(**values)
-    elif name in parameters or (model.name == "A" and name in ("u0", "eta")):
-        parameters[name] = float(value)
-    elif model.name in ("A", "violin") and name == "damping_ratio":
-        parameters[name] = float(value)
-    else:
-        raise SceneError(
-            f"unknown parameter '{name}' for model {model.name}; "
-            f"choose one of {sorted([*parameters, *_FRICTION_KEYS])}"
-        )
-    if model.name == "violin":
-        return violin_model(friction=friction, **parameters)
-    if model.name == "A":
-        return model_a(friction=friction, **parameters)
-    if model.name == "B":
-        return model_b(friction=friction, **parameters)
-    raise SceneError(f"cannot rebuild model '{model.name}': pass a model factory instead")
-
-
 __all__ = [
     "LawI",
     "LawII",
     "StickSlipModel",
     "model_a",
     "model_b",
-    "replace_parameter",
     "violin_model",
 ]
