@@ -49,8 +49,8 @@ def _child_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def _time(argv: list[str], repeat: int) -> tuple[float, float]:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+def _time(argv: list[str], repeat: int, root: Path = ROOT) -> tuple[float, float]:
+    env = {**os.environ, "PYTHONPATH": str(root)}
     walls, cpus = [], []
     for _ in range(repeat):
         before, start = _child_cpu(), time.perf_counter()
@@ -73,6 +73,9 @@ def _loaded(argv: list[str]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument(
+        "--compare", type=Path, metavar="CHECKOUT", help="also time --help of another checkout"
+    )
     args = parser.parse_args()
     lines = [
         f"chaosmeas CLI start-up, median of {args.repeat} fresh interpreters "
@@ -83,6 +86,10 @@ def main() -> None:
     for name, argv in COMMANDS.items():
         wall, cpu = _time(argv, args.repeat)
         lines.append(f"{name:<32} {wall:>8.3f} {cpu:>8.3f}  {_loaded(argv)}")
+    if args.compare is not None:
+        for name in ("chaosmeas --help", "chaosmeas analyse-file --help"):
+            wall, cpu = _time(COMMANDS[name], args.repeat, args.compare)
+            lines.append(f"{name + ' (' + args.compare.name + ')':<32} {wall:>8.3f} {cpu:>8.3f}")
     lines.append(f"target: chaosmeas --help <= {TARGET_S} s (baseline 1.31-1.39 s)")
     text = "\n".join(lines)
     print(text)

@@ -85,8 +85,10 @@ x_c = {xc} m, friction law II (mu0 = 0.4, mu1 = 0.1, lambda = 1.42 s/m, alpha = 
 the paper's values for the discrete models), normal force F_N; the friction enters every
 mode through phi_i(x_c), and at stick the single constraint "contact velocity = belt speed"
 is held by the engine's Lagrange multiplier, bounded by mu0 F_N. Scenes
-`beam_c_regular` (F_N = 35 N, v0 = 1.4 cm/s, fig. 15 R) and `beam_c_chaotic` (F_N = 85 N,
-v0 = 14.3 cm/s, fig. 15 C); start: a small kick of mode 1, 20 s transient.
+`beam_c_regular` (F_N = 35 N, v0 = 1.4 cm/s, fig. 15 R) and `beam_c_fig15c_regular`
+(F_N = 85 N, v0 = 14.3 cm/s, the setting of fig. 15 C, where the paper measured chaos: this
+three-mode model stays regular there, see docs/reproduction.md); start: a small kick of
+mode 1, 20 s transient.
 
 **Plate D** (`Plate`, `plate_d`): thin steel disc, radius {a} m, thickness {ph} mm, clamped
 on a hub of radius {b} m (b/a = {ba:.2g}), free rim, nu = 0.3. Mode shapes

@@ -102,3 +102,25 @@ def test_replace_parameter_rebuilds_and_rejects_unknown_names():
         replace_parameter(model, "kappa", 1.0)
     with pytest.raises(SceneError, match="'omega0'"):
         model_a(1.0, 10.0, -1.0, PAPER_LAW_II)
+
+
+def test_registry_names_every_model_and_sweeps_the_structures_too():
+    """One registry (chaosmeas.sim.models.registry): every error lists all five models, and
+    a beam or plate can be rebuilt with one parameter changed, like the paper's models."""
+    from chaosmeas.sim.models.registry import model_names
+    from chaosmeas.sim.scene import load_scene, loads_scene
+
+    assert model_names() == ("violin", "A", "B", "beam_C", "plate_D")
+    with pytest.raises(SceneError) as refused:
+        loads_scene('model = "beam_c"\n')
+    message = str(refused.value)
+    assert "did you mean 'beam_C'" in message
+    assert all(f'"{name}"' in message for name in model_names())
+    with pytest.raises(SceneError, match='"plate_D"'):
+        loads_scene("[friction]\n")
+    beam = load_scene("beam_c_regular").build_model()
+    heavier = replace_parameter(beam, "FN", 50.0)
+    assert heavier.name == "beam_C" and heavier.parameters["FN"] == 50.0
+    assert heavier.parameters["v0"] == beam.parameters["v0"]
+    plate = replace_parameter(load_scene("plate_d_rim").build_model(), "mu0", 0.5)
+    assert plate.friction.mu0 == 0.5

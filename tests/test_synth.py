@@ -85,6 +85,18 @@ def test_manifest_labels_follow_the_evidence(manifest):
     assert levels == set(synth.NOISE_LEVELS)
 
 
+def test_names_keep_their_promise(manifest):
+    """A generator or scene named after a label carries that label (issue 14: the beam at
+    the paper's chaotic setting is regular in this model, and its name says so)."""
+    labels = {r["generator"].split(":")[0]: r["label"] for r in manifest}
+    for name, label in labels.items():
+        for word in ("chaotic", "regular"):
+            if name.endswith(word) or f"_{word}_" in name:
+                assert label == word, name
+    assert labels["beam_c_fig15c_regular"] == "regular"
+    assert "beam_c_chaotic" not in labels
+
+
 @pytest.mark.parametrize(
     ("name", "label", "period"),
     [

@@ -131,11 +131,13 @@ def summary(scene, spectrum, transient: float) -> str:
         return to_resolution(e, resolution / 10) if resolution else f"{e:.4g}"
 
     exps = ", ".join(value(e) for e in spectrum.exponents)
+    # the structures run in seconds, the paper's models in the phase tau
+    per = "1/s" if scene.spec.time_unit == "s" else spectrum.unit
     lines = [
         f"model {scene.model_name} ({scene.title or scene.source or 'scene'}), "
         f"method {spectrum.method}: {spectrum.n_periods} {unit} after "
         f"{transient:g} {_transient_unit(scene)} of transient",
-        f"lambda1 = {with_uncertainty(spectrum.lambda1, spectrum.uncertainty, spectrum.unit)}"
+        f"lambda1 = {with_uncertainty(spectrum.lambda1, spectrum.uncertainty, per)}"
         f" -> {spectrum.classification} (uncertainty: twice the standard error of "
         f"{len(spectrum.block_estimates)} blocks, at least 1/duration)",
         f"spectrum: [{exps}]",

@@ -463,7 +463,10 @@ def generators() -> dict[str, Generator]:
         _model_b_generator("model_b_D0.05", "model B, D = 0.05 (the paper's p = 9)", D=0.05),
         _model_b_generator("model_b_D0.04", "model B, D = 0.04 (chaotic band)", D=0.04),
         _structure_generator("beam_c_regular", "beam C, F_N = 35 N, v0 = 1.4 cm/s (fig. 15 R)"),
-        _structure_generator("beam_c_chaotic", "beam C, F_N = 85 N, v0 = 14.3 cm/s (fig. 15 C)"),
+        _structure_generator(
+            "beam_c_fig15c_regular",
+            "beam C at fig. 15 C's F_N = 85 N, v0 = 14.3 cm/s (chaos measured; regular here)",
+        ),
         _structure_generator("plate_d_rim", "plate D, belt at the rim"),
         _reference(
             "henon",
