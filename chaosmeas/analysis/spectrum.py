@@ -22,7 +22,7 @@ from scipy import signal
 
 from chaosmeas.errors import InputError
 
-__all__ = ["Spectrum", "power_spectrum"]
+__all__ = ["Spectrum", "percent", "power_spectrum"]
 
 
 @dataclass(frozen=True)
@@ -76,35 +76,19 @@ def power_spectrum(
         raise InputError("the series contains NaN or infinite values; remove or interpolate them")
     fs = 1.0 if sampling_rate is None else float(sampling_rate)
     nperseg = int(min(x.size, max(64, x.size // max(1, int(segments)))))
-    freqs, density = signal.welch(x, fs=fs, window="hann", nperseg=nperseg, detrend="constant")
-    # the zero-frequency bin only holds what the segment-wise detrending left of the mean
-    f, p = freqs[1:], density[1:]
+    freqs, p = signal.welch(x, fs=fs, window="hann", nperseg=nperseg, detrend="constant")
     total = float(p.sum())
     if total <= 0.0:
         raise InputError("the series has no power at non-zero frequency: it is constant")
-    peaks, _ = signal.find_peaks(p)
-    half_lobe = 2
-    in_line = np.zeros(p.size, dtype=bool)
-    lines, contrasts = [], []
-    for k in peaks:
-        lo, hi = max(0, k - neighbourhood), min(p.size, k + neighbourhood + 1)
-        around = np.concatenate((p[lo : max(lo, k - half_lobe - 1)], p[k + half_lobe + 2 : hi]))
-        if around.size == 0:
-            continue
-        background = float(np.median(around))
-        ratio = float(p[k] / background) if background > 0 else np.inf
-        if ratio >= contrast:
-            lines.append(k)
-            contrasts.append(ratio)
-            in_line[max(0, k - half_lobe) : k + half_lobe + 1] = True
+    lines, contrasts, in_line = _lines(p, contrast, neighbourhood)
     order = np.argsort(contrasts)[::-1] if contrasts else np.zeros(0, dtype=int)
     line_fraction = float(p[in_line].sum() / total)
     positive = p[p > 0]
     flatness = float(np.exp(np.mean(np.log(positive))) / np.mean(p)) if positive.size else 0.0
     return Spectrum(
         frequencies=freqs,
-        power=density,
-        line_frequencies=f[np.asarray(lines, dtype=int)[order]] if lines else np.zeros(0),
+        power=p,
+        line_frequencies=freqs[np.asarray(lines, dtype=int)[order]] if lines else np.zeros(0),
         line_contrasts=np.asarray(contrasts, dtype=float)[order] if contrasts else np.zeros(0),
         line_fraction=line_fraction,
         flatness=flatness,
@@ -112,3 +96,48 @@ def power_spectrum(
         threshold=float(threshold),
         resolution=float(fs / nperseg),
     )
+
+
+def _lines(p: np.ndarray, contrast: float, neighbourhood: int):
+    """Bins of the peaks whose density is ``contrast`` times the median of their
+    neighbourhood (own main lobe excluded), their contrasts, and the mask of their lobes.
+
+    The one-sided density of a real series continues symmetrically past f = 0 and past
+    the Nyquist frequency (P(-f) = P(f), P(fs/2 + f) = P(fs/2 - f)), so it is mirrored at
+    both ends before peaks are searched: a line at f = 0 (a slow drift of the mean across
+    segments, a constant part of a section) or at Nyquist (a period-2 alternation, all of
+    whose power sits in the last bin) is found like any other, with a neighbourhood.
+    """
+    half_lobe = 2
+    pad = neighbourhood + half_lobe + 2
+    n = p.size
+    mirrored = np.concatenate((p[pad:0:-1], p, p[-2 : -pad - 2 : -1]))
+    peaks, _ = signal.find_peaks(mirrored)
+    in_line = np.zeros(n, dtype=bool)
+    lines, contrasts = [], []
+    for q in peaks:
+        k = q - pad
+        if not 0 <= k < n:
+            continue
+        below = mirrored[q - neighbourhood : q - half_lobe - 1]
+        above = mirrored[q + half_lobe + 2 : q + neighbourhood + 1]
+        around = np.concatenate((below, above))
+        background = float(np.median(around))
+        ratio = float(p[k] / background) if background > 0 else np.inf
+        if ratio >= contrast:
+            lines.append(k)
+            contrasts.append(ratio)
+            in_line[max(0, k - half_lobe) : k + half_lobe + 1] = True
+    return lines, contrasts, in_line
+
+
+def percent(fraction: float) -> str:
+    """A fraction as a percentage that never rounds to a false 0 % or 100 %: 0.99955 ->
+    "99.96%", 0.9999999 -> "> 99.99%", 1e-4 -> "0.01%", 1e-9 -> "< 0.01%"; exactly 0 and
+    1 -> "0.0%" and "100.0%"."""
+    fraction = float(fraction)
+    for decimals in (1, 2):
+        text = f"{100 * fraction:.{decimals}f}"
+        if not (0 < fraction < 1) or float(text) not in (0.0, 100.0):
+            return text + "%"
+    return "> 99.99%" if fraction > 0.5 else "< 0.01%"

@@ -1,0 +1,46 @@
+"""Lines at the ends of the spectrum (f = 0 and the Nyquist frequency) and the
+percentages the verdict prints (issue 18)."""
+
+import numpy as np
+import pytest
+
+from chaosmeas.analysis.spectrum import percent, power_spectrum
+from chaosmeas.datasets import reference_systems as rs
+
+N = 4000
+
+
+@pytest.mark.parametrize("noise", [0.0, 1e-6])
+def test_a_period_two_alternation_is_a_line_at_the_nyquist_frequency(noise):
+    # issue 18: "0.0 % of the power lies in no narrow spectral line" for this record
+    x = np.tile([0.2, 0.8], N // 2) + noise * np.random.default_rng(0).standard_normal(N)
+    s = power_spectrum(x)
+    assert 0.5 in s.line_frequencies
+    assert s.line_fraction > 0.999 and s.is_line_spectrum
+
+
+def test_the_ends_of_the_spectrum_are_searched_like_its_middle():
+    rng = np.random.default_rng(1)
+    # a line one bin from f = 0 and one at Nyquist: both found beside a white background
+    n = np.arange(N)
+    s = power_spectrum(np.sin(2 * np.pi * n / (3 * N)) + 0.01 * rng.standard_normal(N))
+    assert s.line_frequencies.size >= 1 and s.line_frequencies.min() <= 2 * s.resolution
+    assert s.is_line_spectrum
+    # and the mirroring at the ends makes no line of noise, white or red
+    for x in (rs.white_noise(N, seed=2), rs.ar1(N, 0.9, seed=3), rs.pink_noise(N, seed=4)):
+        s = power_spectrum(x)
+        assert not s.is_line_spectrum and s.line_fraction < 0.1
+        assert 0.0 not in s.line_frequencies and 0.5 not in s.line_frequencies
+
+
+def test_the_zero_frequency_bin_counts_in_the_total_power():
+    x = np.tile([0.2, 0.8], N // 2)
+    s = power_spectrum(x)
+    assert s.frequencies[0] == 0.0 and s.power.size == s.frequencies.size
+
+
+def test_percentages_never_round_to_a_false_zero_or_hundred():
+    assert percent(0.0) == "0.0%" and percent(1.0) == "100.0%"
+    assert percent(0.5) == "50.0%"
+    assert percent(0.9996) == "99.96%" and percent(0.9999999) == "> 99.99%"
+    assert percent(1e-4) == "0.01%" and percent(1e-9) == "< 0.01%"
