@@ -120,7 +120,8 @@ def test_progress_reports_every_stage_in_order():
     calls = []
     analyse(rs.henon(3000)[:, 0], progress=lambda stage, f: calls.append((stage, f)))
     stages = [s for s, _ in calls]
-    order = ["delay", "correlation", "dimension", "surrogates", "lyapunov", "verdict"]
+    # the exponent before the surrogates: it is evidence that decides whether they run
+    order = ["delay", "correlation", "dimension", "lyapunov", "surrogates", "verdict"]
     assert [s for i, s in enumerate(stages) if i == 0 or stages[i - 1] != s] == order
     fractions = [f for _, f in calls]
     assert fractions == sorted(fractions) and 0.0 <= fractions[0] and fractions[-1] == 1.0

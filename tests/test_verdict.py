@@ -5,9 +5,11 @@ import numpy as np
 import pytest
 
 from chaosmeas.analysis.dimension import DimensionEstimate
+from chaosmeas.analysis.kind import Period
+from chaosmeas.analysis.lyapunov import LyapunovEstimate
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
 from chaosmeas.analysis.surrogates import SurrogateTest
-from chaosmeas.analysis.verdict import Verdict, decide, needs_surrogates
+from chaosmeas.analysis.verdict import Evidence, Verdict, decide, needs_surrogates
 from chaosmeas.datasets import reference_systems as rs
 
 M = np.arange(1, 11)
@@ -77,12 +79,18 @@ def test_two_dimensional_chaos_is_not_mistaken_for_a_torus():
     # Lorenz: D2 = 2.05, broadband: chaos despite the near-integer dimension
     v = decide(_plateau(2.05), _surrogates(True), BROADBAND, 20000)
     assert v.label == "chaotic"
-    assert any("no torus" in r for r in v.reasons)
+    assert any("a torus (quasi-periodic), but that has a line spectrum" in r for r in v.reasons)
 
 
 def test_regular_from_a_line_spectrum_or_a_one_dimensional_plateau():
     assert decide(_plateau(2.02), _surrogates(True), LINES, 10000).label == "regular"
-    assert decide(_plateau(1.05), _surrogates(True), BROADBAND, 10000).label == "regular"
+    assert decide(_plateau(1.05), None, LINES, 10000).label == "regular"
+    # issue 18: a closed orbit has a line spectrum; D2 = 1 without one is not read as a
+    # closed orbit, the plateau goes to the chaos rule (the rejected null decides)
+    v = decide(_plateau(1.05), _surrogates(True), BROADBAND, 10000)
+    assert v.label == "chaotic"
+    assert "closed orbit (limit cycle), but that has a line spectrum" in v.reasons[0]
+    assert decide(_plateau(1.05), None, BROADBAND, 10000).label == "undetermined"
     # D2 = 1.3 +- 0.05 is not 1: no closed orbit
     assert decide(_plateau(1.3), _surrogates(True), BROADBAND, 10000).label == "chaotic"
 
@@ -149,6 +157,106 @@ def test_verdict_labels_are_checked():
         Verdict("maybe", ())
 
 
+# --- the evidence table (issue 18) -----------------------------------------------------
+
+
+def _lyapunov(value, uncertainty, reliable=True) -> LyapunovEstimate:
+    return LyapunovEstimate(
+        value=value, uncertainty=uncertainty, unit="1/sample", method="rosenstein",
+        fit_range=(1, 10), divergence=np.zeros(0), cross_check=value, reliable=reliable,
+        warnings=(),
+    )  # fmt: skip
+
+
+CHAOS = _lyapunov(0.321, 0.023)
+
+
+def test_evidence_rows_are_checked():
+    with pytest.raises(ValueError):
+        Evidence("spectrum", "maybe", "strong", None, "")
+    with pytest.raises(ValueError):
+        Evidence("spectrum", "regular", "none", None, "")  # supports something, no strength
+    with pytest.raises(ValueError):
+        Evidence("spectrum", "none", "weak", None, "")
+
+
+def test_every_verdict_carries_the_full_table():
+    v = decide(_plateau(1.22), _surrogates(True), BROADBAND, 10000, lyapunov=CHAOS)
+    names = [e.name for e in v.evidence]
+    assert names == [
+        "slopes", "dimension", "spectrum", "period", "surrogates", "lyapunov", "embedding",
+    ]  # fmt: skip
+    assert v.row("lyapunov").backs("chaotic", "strong")
+    assert v.row("surrogates").backs("deterministic", "strong")
+    assert v.row("dimension").backs("chaotic", "weak")
+    # the exponent is weighed, and its sentence is among the reasons
+    assert any("0.321 +- 0.023" in r for r in v.reasons)
+
+
+def test_section_of_model_b_with_a_positive_exponent_is_chaotic_not_a_closed_orbit():
+    # issue 18's first example: D2 = 0.93 of a section, lambda1 = 0.321 +- 0.023, the
+    # linear null rejected, no power in lines: formerly "regular, a closed orbit"
+    d = _plateau(0.93, 0.05)
+    for kind in ("flow", "map"):
+        v = decide(d, _surrogates(True), BROADBAND, 6000, lyapunov=CHAOS, kind=kind)
+        assert v.label == "chaotic", kind
+        assert v.reasons[0].startswith("conflict:") and "resolved as chaotic" in v.reasons[0]
+    # without the rejected null the same conflict stays open, and says why
+    v = decide(d, _surrogates(False, rank=6), BROADBAND, 6000, lyapunov=CHAOS, kind="map")
+    assert v.label == "undetermined"
+    assert "the linear null is not rejected" in v.reasons[0]
+
+
+def test_lines_are_regular_unless_a_positive_exponent_and_the_rejected_null_say_chaos():
+    assert decide(_plateau(1.7), _surrogates(True), LINES, 10000).label == "regular"
+    v = decide(_plateau(1.7), _surrogates(True), LINES, 10000, lyapunov=CHAOS)
+    assert v.label == "chaotic" and "the spectrum says regular" in v.reasons[0]
+    v = decide(_plateau(1.7), None, LINES, 10000, lyapunov=CHAOS)
+    assert v.label == "undetermined" and v.reasons[0].startswith("conflict:")
+    # an unreliable positive exponent is weak evidence: it does not overturn the lines
+    weak = _lyapunov(0.3, 0.02, reliable=False)
+    assert decide(_plateau(1.7), _surrogates(True), LINES, 10000, lyapunov=weak).label == (
+        "regular"
+    )
+    assert needs_surrogates(_plateau(1.7), LINES, lyapunov=CHAOS)
+    assert not needs_surrogates(_plateau(1.7), LINES, lyapunov=weak)
+
+
+def test_a_reliably_negative_exponent_contradicts_a_chaotic_plateau():
+    v = decide(_plateau(1.4), _surrogates(True), BROADBAND, 10000, lyapunov=_lyapunov(-0.2, 0.01))
+    assert v.label == "undetermined" and "negative beyond its error" in v.reasons[0]
+    # within its error the exponent says nothing
+    v = decide(_plateau(1.4), _surrogates(True), BROADBAND, 10000, lyapunov=_lyapunov(0.01, 0.01))
+    assert v.label == "chaotic" and v.row("lyapunov").supports == "none"
+
+
+def test_map_dimensions_read_as_points_curves_and_fractals():
+    period = Period(p=3, spread=1e-4, separation=0.3)
+    # issue 18's period-3 example: D2 = 0 (three points), all power in lines
+    v = decide(_plateau(0.0, 0.01), None, LINES, 3000, kind="map", period=period)
+    assert v.label == "regular" and v.period == 3 and v.kind == "map"
+    assert "period 3" in v.reasons[0]
+    # repeating points are regular on their own, and their exponent is no evidence
+    v = decide(_plateau(0.0, 0.01), None, BROADBAND, 3000, kind="map", period=period,
+               lyapunov=CHAOS)  # fmt: skip
+    assert v.label == "regular" and v.row("lyapunov").supports == "none"
+    # a closed invariant curve of a map: D2 = 1 with lines
+    v = decide(_plateau(1.0, 0.03), None, LINES, 3000, kind="map")
+    assert v.label == "regular"
+    assert "closed invariant curve" in v.row("dimension").detail
+    # the same D2 of a flow is a closed orbit
+    v = decide(_plateau(1.0, 0.03), None, LINES, 3000, kind="flow")
+    assert "closed orbit" in v.row("dimension").detail
+    # D2 = 2 is no integer reading for a map: Henon's 1.2 and a 2.0 are both fractal sets
+    assert (
+        decide(_plateau(2.0, 0.03), _surrogates(True), BROADBAND, 3000, kind="map")
+        .row("dimension")
+        .backs("chaotic")
+    )
+    with pytest.raises(ValueError):
+        decide(_plateau(1.0), None, LINES, 3000, kind="ode")
+
+
 # --- spectrum.py ---------------------------------------------------------------------
 
 
@@ -184,3 +292,18 @@ def test_spectral_flatness_orders_white_noise_above_lines():
     # spectrum estimated so is ~0.93 (chi-square with 14 degrees of freedom)
     assert white.flatness > 0.85
     assert sine.flatness < 1e-3
+
+
+def test_cao_e2_is_a_row_of_the_table_and_a_second_witness_for_noise():
+    from chaosmeas.analysis.embedding_dimension import cao
+
+    slow = _no_plateau(0.45)  # slopes still growing, slower than white noise's
+    noise_cao = cao(rs.ar1(3000, 0.9, seed=5), 6, 1)
+    v = decide(slow, None, BROADBAND, 10000, cao=noise_cao)
+    assert v.row("embedding").backs("noise", "weak")
+    assert v.label == "noise" and any("Cao's E2" in r for r in v.reasons)
+    henon_cao = cao(rs.henon(3000)[:, 0], 6, 1)
+    v = decide(slow, None, BROADBAND, 10000, cao=henon_cao)
+    assert v.row("embedding").backs("deterministic") and v.label == "undetermined"
+    # without the estimate the row is there and says nothing
+    assert decide(slow, None, BROADBAND, 10000).row("embedding").supports == "none"

@@ -361,7 +361,9 @@ def default_radii(
             steps = np.diff(np.unique(x))
             steps = steps[steps > resolution]
             r_min = float(steps.min()) if steps.size else 0.0
-        if not 0.0 < r_min < r_max:
+        # (a periodic orbit of a map repeats exactly: its one step between values can
+        # be the diameter itself, leaving no range of radii; below it C is flat, D2 = 0)
+        if not 0.0 < 2.0 * r_min < r_max:
             r_min = r_max * 1e-3
     if not 0.0 < r_min < r_max:
         raise InputError(f"need 0 < r_min < r_max, got r_min = {r_min}, r_max = {r_max}")

@@ -32,12 +32,18 @@ from chaosmeas.analysis.correlation import CorrelationSum
 from chaosmeas.analysis.fits import local_slopes, widest_plateau
 
 __all__ = [
+    "MIN_REGION_FACTOR",
     "DimensionEstimate",
     "ScalingRegion",
     "correlation_dimension",
     "correlation_slopes",
     "eckmann_ruelle_bound",
 ]
+
+# a scaling region narrower than this factor in r leaves D2 poorly constrained (issue 3: a
+# warning, not an abstention); defined once here, the default of
+# VerdictRules.min_region_factor
+MIN_REGION_FACTOR = 4.0
 
 
 def correlation_slopes(cs: CorrelationSum, window: int = 7) -> tuple[np.ndarray, np.ndarray]:
@@ -162,16 +168,15 @@ def correlation_dimension(
     *,
     region: ScalingRegion | None = None,
     n_samples: int | None = None,
-    min_region_factor: float | None = None,
+    min_region_factor: float = MIN_REGION_FACTOR,
 ) -> DimensionEstimate:
     """Estimate D2 from correlation sums (Grassberger & Procaccia 1983) on the plateau of
     the local slopes found by ``region`` (default :class:`ScalingRegion`).
 
     ``n_samples`` (default: the number of delay vectors) is the record length used for the
     Eckmann & Ruelle (1992) bound D2 <= 2 log10 N, beyond which an estimate reflects the
-    record length rather than the attractor. ``min_region_factor`` (default: the
-    verdict's, :class:`~chaosmeas.analysis.verdict.VerdictRules`) is the r_hi / r_lo below
-    which the estimate carries a "poorly constrained" warning.
+    record length rather than the attractor. A region narrower than ``min_region_factor``
+    in r is warned about (the pipeline passes ``VerdictRules.min_region_factor``).
     """
     region = ScalingRegion() if region is None else region
     dims = np.asarray(cs.dimensions)
@@ -235,11 +240,6 @@ def correlation_dimension(
             break
     saturated = embedding_dimension is not None
     r_lo, r_hi = float(np.exp(log_r[lo])), float(np.exp(log_r[hi]))
-    if min_region_factor is None:
-        # the threshold is the verdict's (imported here: verdict.py imports this module)
-        from chaosmeas.analysis.verdict import VerdictRules
-
-        min_region_factor = VerdictRules().min_region_factor
     if r_hi / r_lo < min_region_factor:
         warnings.append(
             f"the scaling region spans only a factor {r_hi / r_lo:.1f} in r "

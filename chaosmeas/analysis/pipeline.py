@@ -22,6 +22,7 @@ from chaosmeas.analysis.correlation import (
 )
 from chaosmeas.analysis.delay import DelayEstimate, estimate_delay
 from chaosmeas.analysis.dimension import DimensionEstimate, ScalingRegion, correlation_dimension
+from chaosmeas.analysis.kind import RecordKind, detect_kind
 from chaosmeas.analysis.lyapunov import LyapunovEstimate, largest_lyapunov
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
 from chaosmeas.analysis.surrogates import SurrogateTest, surrogate_test
@@ -74,6 +75,10 @@ class AnalysisConfig:
     rules: VerdictRules = field(default_factory=VerdictRules)
     lyapunov: bool = True
     lyapunov_max_samples: int = 20000
+    # the record kind (chaosmeas.analysis.kind): "flow", "map", or None to detect it;
+    # kind_source says who gave it ("given" by the user, "file" from a '# kind:' line)
+    kind: str | None = None
+    kind_source: str = "given"
 
 
 @dataclass(frozen=True)
@@ -92,6 +97,7 @@ class Analysis:
     warnings: tuple[str, ...]
     timings: dict[str, float]
     lyapunov: LyapunovEstimate | None = None
+    kind: RecordKind | None = None
 
     def _repr_html_(self) -> str:  # Jupyter: the verdict card and the decisive panel
         from chaosmeas.analysis.report import notebook_html
@@ -156,6 +162,12 @@ class Analysis:
                 "frequency_unit": "Hz" if rate else "cycles/sample",
             },
             "lyapunov": _lyapunov_dict(self.lyapunov, rate),
+            "kind": _kind_dict(self.kind),
+            "period": getattr(self.verdict, "period", None),
+            "evidence": [
+                {key: getattr(e, key) for key in EVIDENCE_KEYS}
+                for e in getattr(self.verdict, "evidence", ())
+            ],
             "reasons": list(self.verdict.reasons),
             "warnings": list(self.warnings),
             "timings_s": {k: float(v) for k, v in self.timings.items()},
@@ -169,6 +181,23 @@ def _lyapunov_dict(estimate: LyapunovEstimate | None, rate: float | None) -> dic
     if estimate is None:
         return {"value": None, "uncertainty": None, "unit": "1/s" if rate else "1/sample"}
     return estimate.as_dict()
+
+
+# the columns of the evidence table in the JSON (chaosmeas.analysis.verdict.Evidence)
+EVIDENCE_KEYS = ("name", "supports", "strength", "value", "detail")
+
+
+def _kind_dict(kind: RecordKind | None) -> dict | None:
+    """The ``kind`` entry: flow or map, who said so, and why."""
+    if kind is None:
+        return None
+    return {
+        "kind": kind.kind,
+        "source": kind.source,
+        "lag_one_acf": kind.lag_one_acf,
+        "period": asdict(kind.period) if kind.period is not None else None,
+        "reason": kind.reason,
+    }
 
 
 def _floats(values) -> list:
@@ -235,8 +264,11 @@ def analyse(
     """Analyse one measured series: is it regular, chaotic or noise?
 
     ``progress``, if given, is called as ``progress(stage, fraction)`` with stages "delay",
-    "correlation", "dimension", "surrogates", "verdict" and fraction in [0, 1] of the
-    whole analysis (the correlation sums dominate it).
+    "correlation", "dimension", "lyapunov", "surrogates", "verdict" and fraction in
+    [0, 1] of the whole analysis (the correlation sums dominate it). The record kind
+    (``config.kind``, else :func:`chaosmeas.analysis.kind.detect_kind`) sets the delay of
+    a map to one sample and how the verdict reads D2; every stage's result, the exponent
+    included, is a row of the verdict's evidence table.
     """
     config = AnalysisConfig() if config is None else config
     x, rate = _validate(values, sampling_rate, config)
@@ -247,10 +279,17 @@ def analyse(
     def tick(stage, start):
         timings[stage] = time.perf_counter() - start
 
+    # 0. record kind: a map's or section's points are embedded with delay 1 (consecutive
+    # points are one iteration apart; FIELD_NOTES: the MI minimum wrecks Henon)
+    record_kind = detect_kind(x, config.kind, source=config.kind_source)
+
     # 1. delay
     start = time.perf_counter()
     report("delay", 0.0)
-    delay = estimate_delay(x, user_delay=config.delay)
+    user_delay = config.delay
+    if user_delay is None and record_kind.kind == "map":
+        user_delay = 1
+    delay = estimate_delay(x, user_delay=user_delay)
     warnings.extend(delay.warnings)
     tau = int(delay.samples)
     theiler = default_theiler(tau) if config.theiler is None else int(config.theiler)
@@ -289,7 +328,10 @@ def analyse(
     # 4. dimension
     start = time.perf_counter()
     report("dimension", 0.82)
-    dimension = correlation_dimension(cs, region=config.region, n_samples=record.size)
+    dimension = correlation_dimension(
+        cs, region=config.region, n_samples=record.size,
+        min_region_factor=config.rules.min_region_factor,
+    )  # fmt: skip
     warnings.extend(dimension.warnings)
     tick("dimension", start)
 
@@ -298,11 +340,30 @@ def analyse(
     spectrum = power_spectrum(x, rate)
     timings["spectrum"] = time.perf_counter() - start
 
-    # 5a. surrogates, when they can change the verdict
+    # 5a. largest Lyapunov exponent (Rosenstein 1993, Kantz 1994): evidence for the
+    # verdict, in the embedding where the slopes saturated (the same m and T as D2); not
+    # of points that repeat: their neighbours are the same orbit points (verdict.py)
     start = time.perf_counter()
-    report("surrogates", 0.84)
+    report("lyapunov", 0.84)
+    lyapunov = None
+    if config.lyapunov and record_kind.period is None:
+        m_lyap = dimension.embedding_dimension or min(config.max_dim, 5)
+        m_lyap = int(max(2, m_lyap))
+        lyapunov = largest_lyapunov(
+            record[: config.lyapunov_max_samples], dimension=m_lyap, delay=tau,
+            sampling_rate=rate,
+        )  # fmt: skip
+        warnings.extend(f"Lyapunov exponent: {w}" for w in lyapunov.warnings)
+    tick("lyapunov", start)
+
+    # 5b. surrogates, when they can change the verdict
+    start = time.perf_counter()
+    report("surrogates", 0.9)
     run = config.surrogates == "always" or (
-        config.surrogates == "auto" and needs_surrogates(dimension, spectrum, config.rules)
+        config.surrogates == "auto"
+        and needs_surrogates(
+            dimension, spectrum, config.rules, lyapunov=lyapunov, period=record_kind.period
+        )
     )
     test = None
     if run:
@@ -321,36 +382,13 @@ def analyse(
         )
     tick("surrogates", start)
 
-    # 5b. largest Lyapunov exponent (Rosenstein 1993, Kantz 1994): evidence beside the
-    # verdict, in the embedding where the slopes saturated (the same m and T as D2)
-    start = time.perf_counter()
-    report("lyapunov", 0.95)
-    lyapunov = None
-    if config.lyapunov:
-        m_lyap = dimension.embedding_dimension or min(config.max_dim, 5)
-        m_lyap = int(max(2, m_lyap))
-        lyapunov = largest_lyapunov(
-            record[: config.lyapunov_max_samples], dimension=m_lyap, delay=tau,
-            sampling_rate=rate,
-        )  # fmt: skip
-        warnings.extend(f"Lyapunov exponent: {w}" for w in lyapunov.warnings)
-    tick("lyapunov", start)
-
     # 5c. verdict
     start = time.perf_counter()
     report("verdict", 0.99)
-    verdict = decide(dimension, test, spectrum, record.size, config.rules)
-    if lyapunov is not None and lyapunov.value is not None and lyapunov.reliable:
-        kantz = lyapunov.cross_check
-        check = f"; Kantz {kantz:.3g}" if kantz is not None else ""
-        verdict = replace(
-            verdict,
-            reasons=(
-                *verdict.reasons,
-                f"largest Lyapunov exponent {lyapunov.value:.3g} +- "
-                f"{lyapunov.uncertainty or 0:.2g} {lyapunov.unit} (Rosenstein{check})",
-            ),
-        )
+    verdict = decide(
+        dimension, test, spectrum, record.size, config.rules,
+        lyapunov=lyapunov, kind=record_kind.kind, period=record_kind.period,
+    )  # fmt: skip
     tick("verdict", start)
     report("verdict", 1.0)
     return Analysis(
@@ -366,6 +404,7 @@ def analyse(
         warnings=tuple(warnings),
         timings=timings,
         lyapunov=lyapunov,
+        kind=record_kind,
     )
 
 

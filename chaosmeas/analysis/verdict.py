@@ -1,77 +1,167 @@
-"""The verdict: regular, chaotic, noise or undetermined, with the reasons in sentences.
+"""The verdict: regular, chaotic, noise or undetermined, from a table of evidence.
 
-Order of the evidence, after section 5 of Popp & Stelter (1990) and Theiler et al. (1992):
+Every stage's result becomes one row of the table, an :class:`Evidence`: what it supports
+(``regular``, ``chaotic``, ``noise``, ``deterministic`` = regular or chaotic but not
+noise, or ``none``), how strongly (``strong``, ``weak``, ``none``), its number and a
+sentence. The rows, after section 5 of Popp & Stelter (1990), Theiler et al. (1992) and
+Kantz & Schreiber (2004):
 
-1. The paper's criterion. Local slopes that keep growing with the embedding dimension m
-   mean noise (C(r) ~ r^m); a plateau shared by the top dimensions means an attractor.
-2. Regular motion: a line spectrum (periodic or quasi-periodic), or a plateau at D2 = 1
-   within its uncertainty (a closed orbit). D2 = 2 alone does not make a torus: Lorenz
-   (2.05) and Rössler (2.0) sit there too, so a two-dimensional plateau counts as regular
-   only together with a line spectrum.
-3. Chaos: a plateau at a non-integer D2 is not enough, because linearly correlated noise
-   can fake one; the linear-Gaussian null hypothesis must also be rejected by IAAFT
-   surrogates at 95 % or better. The width of the plateau is not part of this decision:
-   a region spanning less than a factor 4 in r says D2 is poorly *constrained* (issue 3:
-   a warning), not that the attractor is absent. Observational noise narrows the region
-   from below (measured on the synthetic set at 5-10 % noise: factors 2.1-3.8 for Hénon,
-   Lorenz, Rössler, Mackey-Glass) while the prediction error of the data still lies 13-37
-   surrogate standard deviations below that of every IAAFT surrogate; the region search
-   itself never reports less than a factor ``ScalingRegion.min_span`` (2).
-4. Noise without the paper's clear growth: slopes that have not stopped growing with m
-   (growth at least ``unsaturated_growth`` per dimension, no plateau) but grow more slowly
-   than white noise's do, as for narrow-band linear noise (phase-randomised Rössler or
-   Mackey-Glass: ~0.45 per dimension, because a narrow spectral peak makes the process
-   locally a noisy two-dimensional oscillation). Two independent pieces of evidence then
-   agree: no attractor in the correlation sums, and a predictability no better than that
-   of linear Gaussian surrogates (not rejected, not even marginally: p > ``noise_p_value``,
-   on at least ``noise_min_samples`` samples, where a low-dimensional attractor stands
-   13 or more surrogate standard deviations apart even with 10 % observational noise).
-   When a plateau and a non-rejection conflict, the verdict is ``undetermined``: a plateau
-   is the paper's evidence for determinism, and a surrogate test that cannot reject may
-   lack power, so neither wins.
-5. Everything else (too short a record, no scaling region and nothing to say it is
-   noise, a dimension beyond the Eckmann-Ruelle bound, surrogates that cannot reject a
-   plateau) is ``undetermined``: no guess.
+* ``slopes``: local slopes that keep growing with the embedding dimension m mean noise
+  (C(r) ~ r^m; strong at ``noise_growth`` per dimension, weak between
+  ``unsaturated_growth`` and it); a plateau shared by the top dimensions means a
+  deterministic attractor.
+* ``dimension``: D2 with its uncertainty, read by record kind (:mod:`chaosmeas.analysis.kind`).
+  For a flow D2 = 1 is a closed orbit and D2 = 2 a torus; for a map or section D2 = 0 is a
+  periodic orbit (p points) and D2 = 1 a closed invariant curve (quasi-periodic). Such an
+  integer supports ``regular`` only weakly: a closed orbit or invariant curve has a line
+  spectrum, and a chaotic set can sit at an integer too (Lorenz 2.05, the logistic map and
+  model B's event section near 1). A non-integer D2 supports ``chaotic`` weakly (linear
+  noise can fake a plateau); beyond the Eckmann-Ruelle bound it supports nothing.
+* ``spectrum``: at least ``threshold`` of the power in narrow lines (f = 0 and Nyquist
+  included) supports ``regular`` strongly; otherwise nothing.
+* ``period``: points that repeat (a map's periodic orbit) support ``regular`` strongly,
+  and the period is reported.
+* ``surrogates``: a rejected linear-Gaussian null supports ``deterministic``; a clear
+  non-rejection (p > ``noise_p_value`` on at least ``noise_min_samples`` samples) supports
+  ``noise`` weakly.
+* ``lyapunov``: the largest exponent positive beyond ``lyapunov_sigmas`` times its error,
+  from a reliable estimate (Rosenstein and Kantz agree, a long linear region), supports
+  ``chaotic`` strongly; positive but unreliable, weakly; negative beyond its error,
+  ``regular`` weakly; otherwise nothing.
+* ``embedding``: Cao's E2 (~1 at every d for noise): close to 1 supports ``noise``
+  weakly, far from it ``deterministic`` weakly; ``none`` when not computed (the pipeline
+  does not run it yet; :func:`decide` takes it as ``cao=``).
+
+The rules that turn the table into a label are written once, in :func:`weigh`, in this
+order:
+
+1. A record shorter than ``min_samples`` is ``undetermined``.
+2. Strong evidence for regular motion (lines, or repeating points) gives ``regular``,
+   whatever the dimension, unless the exponent contradicts it (rule 6).
+3. Slopes that grow like noise's (strong) give ``noise``; slopes that only have not
+   stopped growing need a second witness beside them: the surrogates' non-rejection, or
+   Cao's E2 at 1 when the linear null is not rejected (two weak pieces).
+4. No plateau and nothing else: ``undetermined``. A plateau beyond the Eckmann-Ruelle
+   bound: ``undetermined``.
+5. A plateau at a non-integer D2 is ``chaotic`` when the linear null is rejected (a
+   region narrower than ``min_region_factor`` in r only weakens D2: a warning), unless a
+   reliable exponent negative beyond its error contradicts it; without the rejection the
+   evidence conflicts: ``undetermined``.
+6. Conflicts between regular and chaotic readings (lines, repeating points or an
+   integer D2 beside a positive exponent) are named in the reasons and resolved one
+   way: ``chaotic`` when the exponent is positive beyond its error and the linear null
+   is rejected, otherwise ``undetermined``. An integer D2 without the line spectrum that
+   a closed orbit, torus or invariant curve has is not read as regular (the torus rule
+   of the paper's fig. 15, applied to every integer): the failed reading is named and
+   the plateau goes to rule 5 (Lorenz's 2.05, Mackey-Glass's 2.1).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from chaosmeas.analysis.dimension import DimensionEstimate, eckmann_ruelle_bound
-from chaosmeas.analysis.spectrum import Spectrum
+from chaosmeas.analysis.dimension import (
+    MIN_REGION_FACTOR,
+    DimensionEstimate,
+    eckmann_ruelle_bound,
+)
+from chaosmeas.analysis.embedding_dimension import CaoEstimate
+from chaosmeas.analysis.kind import Period
+from chaosmeas.analysis.lyapunov import LyapunovEstimate
+from chaosmeas.analysis.spectrum import Spectrum, percent
 from chaosmeas.analysis.surrogates import SurrogateTest
 
-__all__ = ["LABELS", "Verdict", "VerdictRules", "decide", "needs_surrogates"]
+__all__ = [
+    "LABELS",
+    "STRENGTHS",
+    "SUPPORTS",
+    "Evidence",
+    "Verdict",
+    "VerdictRules",
+    "decide",
+    "dimension_evidence",
+    "embedding_evidence",
+    "evidence_table",
+    "lyapunov_evidence",
+    "needs_surrogates",
+    "period_evidence",
+    "slopes_evidence",
+    "spectrum_evidence",
+    "surrogate_evidence",
+    "weigh",
+]
 
 LABELS = ("regular", "chaotic", "noise", "undetermined")
+SUPPORTS = ("regular", "chaotic", "noise", "deterministic", "none")
+STRENGTHS = ("strong", "weak", "none")
+
+
+@dataclass(frozen=True)
+class Evidence:
+    """One row of the table behind a verdict: ``name`` of the evidence (slopes,
+    dimension, spectrum, period, surrogates, lyapunov, embedding), what it ``supports``
+    (:data:`SUPPORTS`), how strongly (:data:`STRENGTHS`), its number (``value``, or None)
+    and a sentence with the numbers (``detail``). ``dataclasses.asdict`` gives the JSON."""
+
+    name: str
+    supports: str
+    strength: str
+    value: float | None
+    detail: str
+
+    def __post_init__(self):
+        if self.supports not in SUPPORTS:
+            raise ValueError(f"evidence supports one of {SUPPORTS}, got {self.supports!r}")
+        if self.strength not in STRENGTHS:
+            raise ValueError(f"evidence strength is one of {STRENGTHS}, got {self.strength!r}")
+        if (self.supports == "none") != (self.strength == "none"):
+            raise ValueError("evidence that supports nothing has strength 'none', and only it")
+
+    def backs(self, label: str, strength: str | None = None) -> bool:
+        """Whether this row supports ``label`` (at ``strength``, or at all)."""
+        return self.supports == label and (strength is None or self.strength == strength)
 
 
 @dataclass(frozen=True)
 class Verdict:
+    """The label, the reasons in sentences, the evidence table, the record kind it was
+    read for and the period of repeating points (None when they do not repeat)."""
+
     label: str
     reasons: tuple[str, ...]
+    evidence: tuple[Evidence, ...] = ()
+    kind: str = "flow"
+    period: int | None = None
 
     def __post_init__(self):
         if self.label not in LABELS:
             raise ValueError(f"verdict label must be one of {LABELS}, got {self.label!r}")
 
+    def row(self, name: str) -> Evidence | None:
+        """The evidence called ``name``, or None."""
+        return next((e for e in self.evidence if e.name == name), None)
+
 
 @dataclass(frozen=True)
 class VerdictRules:
-    """Thresholds of :func:`decide`.
+    """Thresholds of the evidence and of :func:`weigh`.
 
     ``noise_growth``: slope increase per added dimension above which the slopes "keep
     growing" like noise's on their own (white noise: ~0.8, AR(1) phi = 0.95: ~0.7, a
     saturated plateau: < 0.05). ``unsaturated_growth``: the growth above which slopes
     have not stopped growing (the ``max_growth`` of the scaling-region search); between
-    it and ``noise_growth`` only the surrogate test can say noise (rule 4 of the module
-    docstring), which needs ``p_value > noise_p_value`` on at least ``noise_min_samples``
-    samples. ``integer_tolerance``: least distance from an integer accepted as "integer
-    D2" when the estimate's own uncertainty is smaller. ``min_region_factor``: a scaling
-    region narrower than this (r_hi / r_lo) leaves D2 poorly constrained; the reasons say
-    so, the label does not change. ``min_samples``: records shorter than this are
-    undetermined whatever the numbers say.
+    it and ``noise_growth`` only the surrogate test can say noise, which needs
+    ``p_value > noise_p_value`` on at least ``noise_min_samples`` samples.
+    ``integer_tolerance``: least distance from an integer accepted as "integer D2" when
+    the estimate's own uncertainty is smaller. ``min_region_factor``: a scaling region
+    narrower than this (r_hi / r_lo) leaves D2 poorly constrained (the one definition:
+    :data:`chaosmeas.analysis.dimension.MIN_REGION_FACTOR`; the pipeline passes this
+    value to the dimension estimate's warning). ``lyapunov_sigmas``: an exponent is
+    positive (or negative) beyond its error when it exceeds this many times its
+    uncertainty (3, as the labels of the synthetic set are earned). ``min_samples``:
+    records shorter than this are undetermined whatever the numbers say.
+    ``e2_noise_deviation`` / ``e2_deterministic_deviation``: Cao's max |1 - E2| below
+    which the embedding row supports noise, above which determinism.
     """
 
     noise_growth: float = 0.5
@@ -79,36 +169,377 @@ class VerdictRules:
     noise_p_value: float = 0.1
     noise_min_samples: int = 2000
     integer_tolerance: float = 0.1
-    min_region_factor: float = 4.0
+    min_region_factor: float = MIN_REGION_FACTOR
+    lyapunov_sigmas: float = 3.0
     min_samples: int = 1000
+    e2_noise_deviation: float = 0.1
+    e2_deterministic_deviation: float = 0.3
 
 
-def _is_integer(value: float, uncertainty: float, integer: int, rules: VerdictRules) -> bool:
-    return abs(value - integer) <= max(2.0 * uncertainty, rules.integer_tolerance)
+# the integer readings of D2 per record kind (module docstring, ``dimension``)
+INTEGER_READINGS = {
+    "flow": {1: "a closed orbit (limit cycle)", 2: "a torus (quasi-periodic)"},
+    "map": {0: "a periodic orbit (p points)", 1: "a closed invariant curve (quasi-periodic)"},
+}
 
 
-def needs_surrogates(
-    dimension: DimensionEstimate, spectrum: Spectrum | None, rules: VerdictRules | None = None
-) -> bool:
-    """Whether the surrogate test can change the verdict of :func:`decide`: never for a line
-    spectrum (regular) or for slopes that grow like noise's on their own; otherwise for a
-    plateau (chaos needs the rejection) and for slopes that still grow without one (noise
-    needs the non-rejection)."""
-    rules = VerdictRules() if rules is None else rules
-    if spectrum is not None and spectrum.is_line_spectrum:
-        return False
-    if dimension.value is not None:
-        return True
+def _integer_of(value: float, uncertainty: float, kind: str, rules: VerdictRules) -> int | None:
+    for integer in INTEGER_READINGS[kind]:
+        if abs(value - integer) <= max(2.0 * uncertainty, rules.integer_tolerance):
+            return integer
+    return None
+
+
+# ---------------------------------------------------------------------------------------
+# the rows of the table
+
+
+def slopes_evidence(dimension: DimensionEstimate, rules: VerdictRules) -> Evidence:
+    """The paper's criterion: slopes that keep growing with m (noise) or a plateau."""
     growth = dimension.growth_per_dimension
-    return growth is not None and rules.unsaturated_growth <= growth < rules.noise_growth
+    if dimension.value is not None:
+        r_lo, r_hi = dimension.scaling_region
+        return Evidence(
+            "slopes", "deterministic", "strong", growth,
+            f"the local slopes of the top embedding dimensions form a plateau over r = "
+            f"{r_lo:.3g} .. {r_hi:.3g} (a factor {r_hi / r_lo:.1f}), reached from m = "
+            f"{dimension.embedding_dimension}: a deterministic attractor",
+        )  # fmt: skip
+    if growth is None:
+        return Evidence("slopes", "none", "none", None, "too few radii hold pairs for local slopes")
+    if growth >= rules.noise_growth:
+        return Evidence(
+            "slopes", "noise", "strong", growth,
+            f"the local slopes keep growing with the embedding dimension (by {growth:.2f} "
+            f"per dimension, reaching {dimension.by_dimension[-1]:.1f} at m = "
+            f"{dimension.dimensions[-1]}) and show no plateau: C(r) ~ r^m as for noise",
+        )  # fmt: skip
+    if growth >= rules.unsaturated_growth:
+        return Evidence(
+            "slopes", "noise", "weak", growth,
+            f"the local slopes have not stopped growing with the embedding dimension (by "
+            f"{growth:.2f} per dimension) and show no plateau: no attractor",
+        )  # fmt: skip
+    return Evidence(
+        "slopes", "none", "none", growth,
+        f"no scaling region was found and the slopes do not grow like those of noise "
+        f"({growth:.2f} per dimension)",
+    )  # fmt: skip
 
 
-def _surrogate_summary(s: SurrogateTest) -> str:
+def dimension_evidence(
+    dimension: DimensionEstimate, n_samples: int, kind: str, rules: VerdictRules
+) -> Evidence:
+    """D2 and its uncertainty, read for the record kind (module docstring)."""
+    if dimension.value is None:
+        return Evidence("dimension", "none", "none", None, "no correlation dimension (no plateau)")
+    value, unc = dimension.value, dimension.uncertainty or 0.0
+    r_lo, r_hi = dimension.scaling_region
+    text = f"D2 = {value:.2f} +- {unc:.2f}"
+    narrow = ""
+    if r_hi / r_lo < rules.min_region_factor:
+        narrow = (
+            f"; the scaling region spans only a factor {r_hi / r_lo:.1f} < "
+            f"{rules.min_region_factor:g} in r: the value of D2 is poorly constrained"
+        )
+    bound = eckmann_ruelle_bound(n_samples)
+    if value > bound:
+        return Evidence(
+            "dimension", "none", "none", value,
+            f"{text} exceeds 2 log10 N = {bound:.2f} (Eckmann-Ruelle): the record is too "
+            "short to support it" + narrow,
+        )  # fmt: skip
+    integer = _integer_of(value, unc, kind, rules)
+    if integer is not None:
+        return Evidence(
+            "dimension", "regular", "weak", value,
+            f"{text} is {integer} within its uncertainty: for a {kind} record "
+            f"{INTEGER_READINGS[kind][integer]}" + narrow,
+        )  # fmt: skip
+    return Evidence(
+        "dimension",
+        "chaotic",
+        "weak",
+        value,
+        f"{text} is not an integer: a fractal attractor, or linear noise faking a plateau" + narrow,
+    )
+
+
+def spectrum_evidence(spectrum: Spectrum | None) -> Evidence:
+    """The share of the power in narrow lines (fig. 15b of the paper)."""
+    if spectrum is None:
+        return Evidence("spectrum", "none", "none", None, "no spectrum was computed")
+    n = spectrum.line_frequencies.size
+    share = percent(spectrum.line_fraction)
+    if n == 0:
+        text = "the spectrum holds no narrow line: it is broadband"
+    else:
+        lines = "1 narrow spectral line" if n == 1 else f"{n} narrow spectral lines"
+        text = f"{share} of the power lies in {lines}"
+    need = f" (a line spectrum needs {percent(spectrum.threshold)})"
+    if spectrum.is_line_spectrum:
+        return Evidence(
+            "spectrum", "regular", "strong", spectrum.line_fraction,
+            text + need + ": periodic or quasi-periodic motion",
+        )  # fmt: skip
+    return Evidence("spectrum", "none", "none", spectrum.line_fraction, text + need)
+
+
+def period_evidence(period: Period | None) -> Evidence:
+    """Points that repeat with a period p (:func:`chaosmeas.analysis.kind.repeating_period`)."""
+    if period is None:
+        return Evidence("period", "none", "none", None, "the points do not repeat (no period)")
+    return Evidence(
+        "period", "regular", "strong", float(period.p),
+        f"the points repeat with period {period.p}: spread {period.spread:.2g} about {period.p} "
+        f"orbit points at least {period.separation:.2g} apart (D2 = 0)",
+    )  # fmt: skip
+
+
+def surrogate_summary(s: SurrogateTest) -> str:
+    """The rank test in one phrase, with the numbers."""
     return (
         f"{s.statistic} = {s.value:.3g} against {s.surrogate_values.min():.3g} .. "
         f"{s.surrogate_values.max():.3g} for {s.n} {s.kind} surrogates (rank {s.rank}, "
         f"p = {s.p_value:.2f})"
     )
+
+
+def surrogate_evidence(test: SurrogateTest | None, rules: VerdictRules) -> Evidence:
+    """The linear-Gaussian null hypothesis tested with surrogates (Theiler et al. 1992)."""
+    if test is None:
+        return Evidence(
+            "surrogates", "none", "none", None,
+            "no surrogate test was run, so linearly correlated noise is not excluded",
+        )  # fmt: skip
+    if test.rejected:
+        return Evidence(
+            "surrogates", "deterministic", "strong", test.p_value,
+            f"the linear-Gaussian null hypothesis is rejected at {test.significance:.0%}: "
+            + surrogate_summary(test),
+        )  # fmt: skip
+    if test.p_value > rules.noise_p_value and test.n_samples_used >= rules.noise_min_samples:
+        return Evidence(
+            "surrogates", "noise", "weak", test.p_value,
+            "the data are no more predictable than linear Gaussian surrogates: "
+            f"{surrogate_summary(test)}, on {test.n_samples_used} samples",
+        )  # fmt: skip
+    return Evidence(
+        "surrogates", "none", "none", test.p_value,
+        f"the surrogate test does not settle it: {surrogate_summary(test)} on "
+        f"{test.n_samples_used} samples",
+    )  # fmt: skip
+
+
+def lyapunov_evidence(
+    estimate: LyapunovEstimate | None, rules: VerdictRules, period: Period | None = None
+) -> Evidence:
+    """The largest Lyapunov exponent and its error (Rosenstein 1993, Kantz 1994).
+
+    Of points that repeat (``period``) the exponent says nothing: every nearest neighbour
+    is a later visit of the same orbit point, and their divergence measures the scatter
+    about the orbit (noise, round-off), not its stability. Measured: model A's period-58
+    section (scatter 9e-11) gives a "reliable" 0.017 +- 0.0044 per sample, although the
+    orbit contracts (lambda1 = -0.0036 per unit tau by the saltation matrices)."""
+    repeat = (
+        f"because the points repeat (period {period.p}): the neighbours are later visits "
+        "of the same orbit points, whose divergence measures their scatter"
+    ) if period is not None else ""  # fmt: skip
+    if estimate is None or estimate.value is None:
+        if period is not None:
+            return Evidence("lyapunov", "none", "none", None, f"no exponent is estimated {repeat}")
+        return Evidence("lyapunov", "none", "none", None, "no Lyapunov exponent was estimated")
+    value, unc = estimate.value, estimate.uncertainty or 0.0
+    check = f"; Kantz {estimate.cross_check:.3g}" if estimate.cross_check is not None else ""
+    text = f"largest Lyapunov exponent {value:.3g} +- {unc:.2g} {estimate.unit} (Rosenstein{check})"
+    if period is not None:
+        return Evidence("lyapunov", "none", "none", value, f"{text}: not evidence, {repeat}")
+    k = rules.lyapunov_sigmas
+    if value > k * unc and value > 0:
+        if estimate.reliable:
+            return Evidence(
+                "lyapunov", "chaotic", "strong", value,
+                f"{text}: positive beyond {k:g} times its error",
+            )  # fmt: skip
+        return Evidence(
+            "lyapunov", "chaotic", "weak", value,
+            f"{text}: positive, but the estimate is not reliable (see the warnings)",
+        )  # fmt: skip
+    if value < -k * unc and estimate.reliable:
+        return Evidence(
+            "lyapunov", "regular", "weak", value,
+            f"{text}: negative beyond {k:g} times its error: nearby states converge",
+        )  # fmt: skip
+    return Evidence(
+        "lyapunov", "none", "none", value, f"{text}: not positive beyond {k:g} times its error"
+    )
+
+
+def embedding_evidence(cao: CaoEstimate | None, rules: VerdictRules) -> Evidence:
+    """Cao's (1997) E2 (:func:`chaosmeas.analysis.embedding_dimension.cao`): E2 = 1 at
+    every d for a random series, so max_d |1 - E2| below ``e2_noise_deviation`` supports
+    ``noise`` weakly and above ``e2_deterministic_deviation`` ``deterministic`` weakly
+    (measured in tests/test_embedding_dimension.py: white and AR(1) noise < 0.1, Henon
+    > 0.5, Lorenz > 0.3). The pipeline does not compute it yet: ``none`` then."""
+    if cao is None:
+        return Evidence(
+            "embedding", "none", "none", None, "no embedding-dimension test (Cao's E2) was run"
+        )
+    dev = cao.e2_deviation
+    m = (
+        ""
+        if cao.embedding_dimension is None
+        else f", E1 saturates from d = {cao.embedding_dimension}"
+    )
+    text = f"Cao's E2 departs from 1 by at most {dev:.2f} over d = 1..{cao.dimensions[-1]}{m}"
+    if dev < rules.e2_noise_deviation:
+        return Evidence(
+            "embedding", "noise", "weak", dev, text + ": the next value is as random as noise's"
+        )
+    if dev > rules.e2_deterministic_deviation:
+        return Evidence(
+            "embedding", "deterministic", "weak", dev, text + ": the data are deterministic"
+        )
+    return Evidence("embedding", "none", "none", dev, text)
+
+
+def evidence_table(
+    dimension: DimensionEstimate,
+    surrogate_test: SurrogateTest | None,
+    spectrum: Spectrum | None,
+    n_samples: int,
+    rules: VerdictRules,
+    *,
+    lyapunov: LyapunovEstimate | None = None,
+    kind: str = "flow",
+    period: Period | None = None,
+    cao: CaoEstimate | None = None,
+) -> tuple[Evidence, ...]:
+    """Every stage's result as a row of the table, in the order of the module docstring."""
+    if kind not in INTEGER_READINGS:
+        raise ValueError(f"record kind must be one of {tuple(INTEGER_READINGS)}, got {kind!r}")
+    return (
+        slopes_evidence(dimension, rules),
+        dimension_evidence(dimension, n_samples, kind, rules),
+        spectrum_evidence(spectrum),
+        period_evidence(period),
+        surrogate_evidence(surrogate_test, rules),
+        lyapunov_evidence(lyapunov, rules, period),
+        embedding_evidence(cao, rules),
+    )
+
+
+# ---------------------------------------------------------------------------------------
+# the rules
+
+
+def weigh(
+    table: tuple[Evidence, ...],
+    n_samples: int,
+    rules: VerdictRules | None = None,
+    *,
+    kind: str = "flow",
+    period: int | None = None,
+) -> Verdict:
+    """The label from the evidence table by the rules of the module docstring; the
+    reasons are the deciding rows first, then every other row that says something, and
+    a named conflict where readings disagree."""
+    rules = VerdictRules() if rules is None else rules
+    rows = {e.name: e for e in table}
+    none = Evidence("-", "none", "none", None, "")
+    slopes, dim = rows.get("slopes", none), rows.get("dimension", none)
+    lines, repeats = rows.get("spectrum", none), rows.get("period", none)
+    surrogates, lyap = rows.get("surrogates", none), rows.get("lyapunov", none)
+    embedding = rows.get("embedding", none)
+    strong_chaos = lyap.backs("chaotic", "strong")
+    null_rejected = surrogates.backs("deterministic")
+
+    def verdict(label: str, first: list[Evidence], conflict: str | None = None) -> Verdict:
+        # the deciding rows first (a named conflict before them), then every other row
+        # that says something; rows about what was not computed stay in the table only
+        rest = [
+            e for e in table if e not in first and (e.supports != "none" or e.value is not None)
+        ]
+        reasons = ([conflict] if conflict else []) + [e.detail for e in first + rest]
+        return Verdict(label, tuple(reasons), tuple(table), kind, period)
+
+    def resolve(regular_side: list[Evidence], why: str) -> Verdict:
+        # rule 6, written once: the exponent and the rejected null make it chaos
+        if strong_chaos and null_rejected:
+            return verdict(
+                "chaotic", [lyap, surrogates],
+                f"conflict: {why}; resolved as chaotic because the exponent is positive "
+                "beyond its error and the linear null is rejected",
+            )  # fmt: skip
+        missing = "the linear null is not rejected" if strong_chaos else (
+            "no exponent is positive beyond its error"
+        )  # fmt: skip
+        return verdict(
+            "undetermined", regular_side,
+            f"conflict: {why}; unresolved, because {missing}",
+        )  # fmt: skip
+
+    if n_samples < rules.min_samples:
+        short = Evidence(
+            "record", "none", "none", float(n_samples),
+            f"only {n_samples} samples: at least {rules.min_samples} are needed before a "
+            "correlation dimension says anything",
+        )  # fmt: skip
+        return verdict("undetermined", [short])
+
+    # rule 2: lines or repeating points
+    regular_strong = [e for e in (repeats, lines) if e.backs("regular", "strong")]
+    if regular_strong:
+        if strong_chaos:
+            said = f"the {regular_strong[0].name} says regular, the exponent chaotic"
+            return resolve(regular_strong, said)
+        return verdict("regular", regular_strong)
+
+    # rule 3: noise
+    if slopes.backs("noise", "strong"):
+        return verdict("noise", [slopes])
+    if slopes.backs("noise", "weak") and surrogates.backs("noise"):
+        return verdict("noise", [slopes, surrogates])
+    if slopes.backs("noise", "weak") and embedding.backs("noise") and not null_rejected:
+        return verdict("noise", [slopes, embedding])
+
+    # rule 4: nothing to read a dimension from
+    if not slopes.backs("deterministic"):
+        return verdict("undetermined", [slopes])
+    if dim.supports == "none":
+        return verdict("undetermined", [slopes, dim])
+
+    # rule 6 for an integer D2 without lines: a closed orbit, torus or invariant curve has
+    # a line spectrum, so without one the integer reading fails and D2 is read as a
+    # plateau (rule 5), the failure named; beside a positive exponent it is a conflict
+    note = None
+    if dim.backs("regular"):
+        reading = INTEGER_READINGS[kind].get(round(dim.value), "periodic motion")
+        said = (
+            f"D2 = {dim.value:.2f} reads as {reading}, but that has a line spectrum and "
+            "this record has none"
+        )
+        if strong_chaos or lines.value is None:
+            return resolve([slopes, dim], said)
+        note = said + ": the integer reading is rejected and D2 is read as a plateau"
+
+    # rule 5: a plateau read as a fractal attractor
+    if null_rejected:
+        if lyap.backs("regular"):
+            return verdict(
+                "undetermined", [slopes, dim, surrogates],
+                "conflict: the plateau and the rejected null say chaos, but the exponent is "
+                "negative beyond its error; unresolved",
+            )  # fmt: skip
+        return verdict("chaotic", [slopes, dim, surrogates], note)
+    if surrogates.value is None:  # no test was run
+        return verdict("undetermined", [slopes, dim, surrogates], note)
+    return verdict(
+        "undetermined", [slopes, dim, surrogates],
+        "the data are indistinguishable from linearly correlated noise, yet show a plateau: "
+        "the plateau may be an artefact of linear correlations, or the test lacks power: "
+        "the evidence conflicts",
+    )  # fmt: skip
 
 
 def decide(
@@ -117,123 +548,40 @@ def decide(
     spectrum: Spectrum | None,
     n_samples: int,
     rules: VerdictRules | None = None,
+    *,
+    lyapunov: LyapunovEstimate | None = None,
+    kind: str = "flow",
+    period: Period | None = None,
+    cao: CaoEstimate | None = None,
 ) -> Verdict:
-    """Combine the dimension estimate, the surrogate test and the spectrum into a verdict
-    (see the module docstring for the order of the evidence)."""
+    """The verdict from the stages' results: their :func:`evidence_table`, weighed by
+    :func:`weigh` (module docstring)."""
     rules = VerdictRules() if rules is None else rules
-    reasons: list[str] = []
+    table = evidence_table(
+        dimension, surrogate_test, spectrum, n_samples, rules,
+        lyapunov=lyapunov, kind=kind, period=period, cao=cao,
+    )  # fmt: skip
+    return weigh(table, n_samples, rules, kind=kind, period=None if period is None else period.p)
+
+
+def needs_surrogates(
+    dimension: DimensionEstimate,
+    spectrum: Spectrum | None,
+    rules: VerdictRules | None = None,
+    *,
+    lyapunov: LyapunovEstimate | None = None,
+    period: Period | None = None,
+) -> bool:
+    """Whether the surrogate test can change the verdict of :func:`decide`: for a line
+    spectrum or repeating points only when a positive exponent contradicts them (the
+    conflict needs the test), never for slopes that grow like noise's on their own;
+    otherwise for a plateau (chaos needs the rejection) and for slopes that still grow
+    without one (noise needs the non-rejection)."""
+    rules = VerdictRules() if rules is None else rules
+    regular = (spectrum is not None and spectrum.is_line_spectrum) or period is not None
+    if regular:
+        return lyapunov_evidence(lyapunov, rules, period).backs("chaotic", "strong")
+    if dimension.value is not None:
+        return True
     growth = dimension.growth_per_dimension
-    lines = spectrum is not None and spectrum.is_line_spectrum
-    if spectrum is not None:
-        n_lines = spectrum.line_frequencies.size
-        lines_text = {0: "no narrow spectral line", 1: "1 narrow spectral line"}.get(
-            n_lines, f"{n_lines} narrow spectral lines"
-        )
-        reasons.append(
-            f"{spectrum.line_fraction:.1%} of the power lies in {lines_text} "
-            f"(a line spectrum needs {spectrum.threshold:.0%})"
-        )
-
-    if n_samples < rules.min_samples:
-        reasons.insert(
-            0,
-            f"only {n_samples} samples: at least {rules.min_samples} are needed before a "
-            "correlation dimension says anything",
-        )
-        return Verdict("undetermined", tuple(reasons))
-
-    if dimension.value is None:
-        if growth is not None and growth >= rules.noise_growth:
-            top = dimension.by_dimension[-1]
-            reasons.insert(
-                0,
-                f"the local slopes keep growing with the embedding dimension (by {growth:.2f} "
-                f"per dimension, reaching {top:.1f} at m = {dimension.dimensions[-1]}) and show "
-                "no plateau: C(r) ~ r^m as for noise",
-            )
-            return Verdict("noise", tuple(reasons))
-        if lines:
-            reasons.insert(0, "no scaling region, but the spectrum consists of lines")
-            return Verdict("regular", tuple(reasons))
-        s = surrogate_test
-        if (
-            growth is not None
-            and growth >= rules.unsaturated_growth
-            and s is not None
-            and not s.rejected
-            and s.p_value > rules.noise_p_value
-            and s.n_samples_used >= rules.noise_min_samples
-        ):
-            reasons.insert(
-                0,
-                f"the local slopes have not stopped growing with the embedding dimension (by "
-                f"{growth:.2f} per dimension) and show no plateau: no attractor",
-            )
-            reasons.append(
-                f"the data are no more predictable than linear Gaussian surrogates: "
-                f"{_surrogate_summary(s)}, on {s.n_samples_used} samples: linearly "
-                "correlated noise"
-            )
-            return Verdict("noise", tuple(reasons))
-        reasons.insert(
-            0,
-            "no scaling region was found and the slopes do not grow like those of noise"
-            + (f" ({growth:.2f} per dimension)" if growth is not None else ""),
-        )
-        if s is not None:
-            reasons.append(
-                "the surrogate test does not settle it: " + _surrogate_summary(s)
-                + f" on {s.n_samples_used} samples"
-            )  # fmt: skip
-        return Verdict("undetermined", tuple(reasons))
-
-    value, unc = dimension.value, dimension.uncertainty or 0.0
-    r_lo, r_hi = dimension.scaling_region
-    factor = r_hi / r_lo
-    reasons.insert(
-        0,
-        f"the local slopes of the top embedding dimensions form a plateau at D2 = {value:.2f} "
-        f"+- {unc:.2f} over r = {r_lo:.3g} .. {r_hi:.3g} (a factor {factor:.1f}), reached "
-        f"from m = {dimension.embedding_dimension}: a deterministic attractor",
-    )
-    if lines:
-        reasons.insert(1, "the spectrum consists of lines: periodic or quasi-periodic motion")
-        return Verdict("regular", tuple(reasons))
-    if _is_integer(value, unc, 1, rules):
-        reasons.insert(1, f"D2 = {value:.2f} is 1 within its uncertainty: a closed orbit")
-        return Verdict("regular", tuple(reasons))
-
-    bound = eckmann_ruelle_bound(n_samples)
-    if value > bound:
-        reasons.append(
-            f"D2 = {value:.2f} exceeds 2 log10 N = {bound:.2f} (Eckmann-Ruelle): the record "
-            "is too short to support it"
-        )
-        return Verdict("undetermined", tuple(reasons))
-    if factor < rules.min_region_factor:
-        # a warning, not an abstention (module docstring, rule 3)
-        reasons.append(
-            f"the scaling region spans only a factor {factor:.1f} < {rules.min_region_factor:g}"
-            " in r: the value of D2 is poorly constrained"
-        )
-    if surrogate_test is None:
-        reasons.append("no surrogate test was run, so linearly correlated noise is not excluded")
-        return Verdict("undetermined", tuple(reasons))
-
-    s = surrogate_test
-    extreme = _surrogate_summary(s)
-    if s.rejected:
-        reasons.append(
-            f"the linear-Gaussian null hypothesis is rejected at {s.significance:.0%}: {extreme}"
-        )
-        if _is_integer(value, unc, 2, rules):
-            reasons.append(
-                f"D2 = {value:.2f} is close to 2, but without a line spectrum that is no torus"
-            )
-        return Verdict("chaotic", tuple(reasons))
-    reasons.append(
-        f"the data are indistinguishable from linearly correlated noise: {extreme}; the "
-        "plateau may be an artefact of linear correlations, or the test lacks power: the "
-        "evidence conflicts"
-    )
-    return Verdict("undetermined", tuple(reasons))
+    return growth is not None and rules.unsaturated_growth <= growth < rules.noise_growth
