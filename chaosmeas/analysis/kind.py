@@ -58,6 +58,9 @@ MAP_ACF = 0.5
 SEPARATION = 10.0
 # points per residue class at least: fewer cannot show that the points repeat
 MIN_REPEATS = 10
+# the period is looked for in the first this many samples (>= 150 repeats of p = 128):
+# the search costs ~max_period passes over its input (8 s for 10^6 samples, 0.2 s here)
+PERIOD_SEARCH_SAMPLES = 20000
 
 
 @dataclass(frozen=True)
@@ -160,12 +163,13 @@ def detect_kind(
 ) -> RecordKind:
     """The record kind of ``x`` (module docstring): ``given`` ("flow"/"map", from the
     user or, with ``source="file"``, from the file) wins over detection; the period is
-    looked for in either case, since a map's period is part of its verdict."""
+    looked for in either case (in the first ``PERIOD_SEARCH_SAMPLES``), since a map's
+    period is part of its verdict."""
     if given is not None and given not in KINDS:
         raise InputError(f"--kind must be 'flow' or 'map', got {given!r}")
     x = np.asarray(x, dtype=np.float64)
     acf = lag_one_autocorrelation(x)
-    period = repeating_period(x, max_period)
+    period = repeating_period(x[:PERIOD_SEARCH_SAMPLES], max_period)
     if given is not None:
         said = "as given" if source == "given" else f"as the file says (# {KIND_KEY})"
         return RecordKind(given, source, acf, period, f"a {given} record {said}")
