@@ -33,9 +33,11 @@ label's evidence (period on the section, largest Lyapunov exponent with its erro
 * Models A, B and the structures: a period <= 50 on the Poincaré section (forced model A)
   or on the event section (state at each stick -> slip; autonomous B, beam, plate), with a
   tolerance of 1e-6 of the orbit's size, after the stated transient -> **regular**.
-  Otherwise the largest Lyapunov exponent decides: > 3 standard errors above 0 ->
-  **chaotic**, else **regular** (quasi-periodic, or a periodic orbit that converges too
-  slowly to show its period). For model A the exponent comes from
+  Otherwise the largest Lyapunov exponent decides: above its uncertainty (twice the
+  standard error of 10 block estimates, at least 1/duration: the package's one convention,
+  `chaosmeas.sim.lyapunov.classify`) -> **chaotic**, else **regular** (quasi-periodic, or
+  a periodic orbit that converges too slowly to show its period). For model A the exponent
+  comes from
   `chaosmeas.sim.lyapunov.lyapunov_spectrum` (variational equations with saltation
   matrices); for the autonomous models from the divergence of two trajectories started
   1e-8 apart and renormalised every interval (Benettin et al. 1980).
