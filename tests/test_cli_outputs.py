@@ -51,25 +51,35 @@ def test_every_output_gets_0666_minus_the_umask(tmp_path, capsys, umask_027):
 
 def test_csv_numbers_round_trip_in_the_shortest_form():
     values = np.array([[0.1, 1 / 3, 1e-300, -2.5e17]])
-    text = csv_text(["a", "b", "c", "d"], values, kind="samples")
+    text = csv_text(["a", "b", "c", "d"], values, kind="flow")
     row = text.splitlines()[-1]
     assert row == "0.1,0.3333333333333333,1e-300,-2.5e+17"
     assert [float(v) for v in row.split(",")] == values[0].tolist()
-    assert text.splitlines()[0] == "# chaosmeas-kind: samples"
+    assert text.splitlines()[0] == "# chaosmeas-kind: flow"
+    assert not csv_text(["a"], np.zeros((1, 1))).startswith("#")  # a table, not a record
     with pytest.raises(Exception, match="kind"):
-        csv_text(["a"], np.zeros((1, 1)), kind="spectrum")
+        csv_text(["a"], np.zeros((1, 1)), kind="samples")
+
+
+def test_the_kinds_written_are_the_kinds_the_analysis_reads():
+    from chaosmeas.analysis import kind
+    from chaosmeas.io import write
+
+    assert write.KIND_KEY == kind.KIND_KEY
+    assert set(write.KINDS) == set(kind.KINDS)
 
 
 def test_simulate_csv_has_units_kind_and_short_numbers(tmp_path, capsys):
     out = tmp_path / "run.csv"
     _run(["simulate", "model_a", "--duration", "10", "--rate", "10", "--out", str(out)], capsys)
     lines = out.read_text().splitlines()
-    assert lines[0] == "# chaosmeas-kind: samples"
+    assert lines[0] == "# chaosmeas-kind: flow"
     units = next(line for line in lines if line.startswith("# units:"))
     assert "dimensionless" in units and "x1 in m" in units and "x2 in m/s" in units
     assert "0.1," in out.read_text() and "0.10000000000000001" not in out.read_text()
-    series = read_series(out)
-    assert series.metadata["file_metadata"]["chaosmeas-kind"] == "samples"
+    from chaosmeas.analysis.kind import kind_from_metadata
+
+    assert kind_from_metadata(read_series(out).metadata) == "flow"
 
 
 def test_bifurcation_csv_is_a_map_named_after_its_parameter(tmp_path, capsys):
@@ -82,6 +92,9 @@ def test_bifurcation_csv_is_a_map_named_after_its_parameter(tmp_path, capsys):
     assert any(line.startswith("# parameter: D (damping measure") for line in lines)
     table = pd.read_csv(out, comment="#")
     assert list(table.columns) == ["D", "x1", "x2", "x3", "x4"]
+    from chaosmeas.analysis.kind import kind_from_metadata
+
+    assert kind_from_metadata(read_series(out, column="x1").metadata) == "map"
 
 
 def test_wav_is_16_bit_at_90_percent_and_refuses_a_fractional_rate():

@@ -156,13 +156,13 @@ def test_bifurcation_preset_reaches_the_sweep(tmp_path, monkeypatch):
     import chaosmeas.sim.sweep as sweep
 
     seen = []
-    real = sweep.bifurcation
+    real = sweep.sweep_scenes  # what chaosmeas bifurcation runs (one scene per value)
 
     def spy(*args, options=None, **kwargs):
         seen.append(options)
         return real(*args, options=options, **kwargs)
 
-    monkeypatch.setattr(sweep, "bifurcation", spy)
+    monkeypatch.setattr(sweep, "sweep_scenes", spy)
     out = tmp_path / "points.csv"
     code = main(
         ["bifurcation", "model_a", "--param", "eta", "--values", "1.5,2.3", "--transient", "5",

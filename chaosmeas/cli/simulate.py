@@ -301,7 +301,7 @@ def _write_run(out: Path, scene, run, measured, rate: float) -> None:
             "sample rate": f"{rate!r} per unit of t",
         }
         names = ["t", *run.trajectory.state_names]
-        write_csv(out, names, np.column_stack([run.t, run.y]), metadata, kind="samples")
+        write_csv(out, names, np.column_stack([run.t, run.y]), metadata, kind="flow")
 
 
 def _write_recording(path: Path, scene, measured) -> None:
@@ -324,7 +324,7 @@ def _write_recording(path: Path, scene, measured) -> None:
         columns, values = ["time_s", "displacement_um"], measured.x * 1e6
     else:
         columns, values = ["t", measured.quantity], measured.x
-    write_csv(path, columns, np.column_stack([measured.t, values]), metadata, kind="samples")
+    write_csv(path, columns, np.column_stack([measured.t, values]), metadata, kind="flow")
 
 
 def _summary(scene, run, duration, measured, out) -> str:

@@ -8,11 +8,11 @@ CSV
     :func:`chaosmeas.io.read_series` reads back as metadata), then one header line of
     column names, then the rows. Numbers are written as the shortest text that reads
     back to the same float (Python's ``repr``: ``0.1``, not ``0.10000000000000001``).
-    Units go into a ``# units:`` comment line. What the rows are goes first, into the
-    line ``# chaosmeas-kind: KIND`` (``samples`` for a time series, ``map`` for
-    Poincaré-section points, which are an iterated map rather than a sampled flow,
-    ``table`` for anything else): the reader (:func:`chaosmeas.io.read_series`) puts it
-    into the series' metadata as ``kind``.
+    Units go into a ``# units:`` comment line. A record says what it is in its first
+    line, ``# chaosmeas-kind: KIND``: ``flow`` for samples of a motion in time, ``map``
+    for Poincaré-section points (an iterated map rather than a sampled flow); the
+    analysis reads it back (:func:`chaosmeas.analysis.kind.kind_from_metadata`) and
+    analyses a map as a map. A table of results (not a record) has no such line.
 
 WAV
     16-bit PCM, mean removed, peak at 90 % of full scale: what a recorder's analogue
@@ -49,8 +49,9 @@ __all__ = [
 KIND_KEY = "chaosmeas-kind"
 """The comment key of a CSV's first line that says what its rows are."""
 
-KINDS = ("samples", "map", "table")
-"""What the rows of a chaosmeas CSV can be (see the module docstring)."""
+KINDS = ("flow", "map")
+"""What a record can be (the kinds :mod:`chaosmeas.analysis.kind` reads; a test keeps the
+two lists equal)."""
 
 WAV_PEAK_FRACTION = 0.9
 """Peak of the written signal as a fraction of the 16-bit full scale."""
@@ -80,18 +81,19 @@ def csv_text(
     table: np.ndarray | Sequence[Sequence[object]],
     metadata: Mapping[str, object] | None = None,
     *,
-    kind: str = "table",
+    kind: str | None = None,
 ) -> str:
-    """The CSV of ``table``: ``# chaosmeas-kind: KIND``, ``metadata`` as ``# key: value``
-    lines, the header, the rows.
+    """The CSV of ``table``: ``# chaosmeas-kind: KIND`` (a record; None: a table of
+    results), ``metadata`` as ``# key: value`` lines, the header, the rows.
 
     ``table`` is a float array (rows x columns) or a sequence of rows whose cells are
     numbers, text or None (an empty cell).
     """
-    if kind not in KINDS:
-        raise InputError(f"kind {kind!r} of a CSV must be one of {', '.join(KINDS)}")
+    if kind is not None and kind not in KINDS:
+        raise InputError(f"kind {kind!r} of a record must be one of {', '.join(KINDS)}")
     out = io.StringIO()
-    out.write(f"# {KIND_KEY}: {kind}\n")
+    if kind is not None:
+        out.write(f"# {KIND_KEY}: {kind}\n")
     for key, value in (metadata or {}).items():
         out.write(f"# {key}: {value}\n")
     out.write(",".join(columns) + "\n")
@@ -113,7 +115,7 @@ def write_csv(
     table: np.ndarray | Sequence[Sequence[object]],
     metadata: Mapping[str, object] | None = None,
     *,
-    kind: str = "table",
+    kind: str | None = None,
     what: str = "--out",
 ) -> None:
     """Write :func:`csv_text` to ``path`` atomically."""
