@@ -215,7 +215,7 @@ def map_point(scene: Scene, settings: MapSettings) -> dict:
     bad point must not lose a chunk.
     """
     from chaosmeas.sim.lyapunov import lyapunov_spectrum
-    from chaosmeas.sim.protocols import section_period
+    from chaosmeas.sim.protocols import section_period, with_whole_orbit_blocks
 
     result = {
         "period": None,
@@ -241,6 +241,8 @@ def map_point(scene: Scene, settings: MapSettings) -> dict:
                 model, y, periods=settings.lyapunov_periods, transient_periods=0.0, t0=t,
                 options=options, n_blocks=settings.n_blocks,
             )  # fmt: skip
+            # a periodic orbit's blocks are whole orbits, as in chaosmeas lyapunov
+            spectrum = with_whole_orbit_blocks(spectrum, model, run.period)
             result["lambda1"] = spectrum.lambda1
             result["lambda1_uncertainty"] = spectrum.uncertainty
             result["classification"] = spectrum.classification

@@ -48,6 +48,7 @@ __all__ = [
     "transient_unit",
     "warm_up",
     "whole_orbit_blocks",
+    "with_whole_orbit_blocks",
 ]
 
 MAX_PERIODS_PER_CROSSING = 200
@@ -308,9 +309,7 @@ def lyapunov_after(
     the warm-up, the blocks are re-cut into whole orbits (:func:`whole_orbit_blocks`);
     the spectrum's notes say so.
     """
-    from dataclasses import replace
-
-    from chaosmeas.sim.lyapunov import classify, lyapunov_spectrum, uncertainty_of
+    from chaosmeas.sim.lyapunov import lyapunov_spectrum
 
     t, y = warm_up(model, y0, transient, section=section, options=options)
     spectrum = lyapunov_spectrum(
@@ -323,16 +322,29 @@ def lyapunov_after(
         model, y, 0.0, 3 * max_period, max_period=max_period, section=section,
         options=options, t0=t,
     )  # fmt: skip
-    if probe.period is None:
+    return with_whole_orbit_blocks(spectrum, model, probe.period)
+
+
+def with_whole_orbit_blocks(spectrum, model: StickSlipModel, period: int | None):
+    """``spectrum`` with its blocks re-cut into whole orbits of a forced model whose
+    section repeats with ``period`` forcing periods (:func:`whole_orbit_blocks`), its
+    uncertainty and verdict recomputed from them and a note saying so; unchanged when
+    there is no period, the model is autonomous or the run is too short."""
+    from dataclasses import replace
+
+    from chaosmeas.sim.lyapunov import classify, uncertainty_of
+
+    if not period or not model.forced or not math.isfinite(spectrum.lambda1):
         return spectrum
-    orbit = probe.period * period_length(model)
-    blocks = whole_orbit_blocks(spectrum.running, orbit, n_blocks)
-    if blocks is None:
+    found = whole_orbit_blocks(
+        spectrum.running, period * period_length(model), len(spectrum.block_estimates)
+    )
+    if found is None:
         return spectrum
-    blocks, n_orbits = blocks
+    blocks, n_orbits = found
     uncertainty = uncertainty_of(blocks, spectrum.duration)
     note = (
-        f"periodic orbit (p = {probe.period} forcing periods on the section): blocks of "
+        f"periodic orbit (p = {period} forcing periods on the section): blocks of "
         f"{n_orbits} whole orbits each"
     )
     return replace(
