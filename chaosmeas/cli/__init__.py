@@ -21,6 +21,7 @@ _COMMAND_MODULES = (
     "chaosmeas.cli.synth",
     "chaosmeas.cli.map",
     "chaosmeas.cli.batch",
+    "chaosmeas.cli.denoise",
 )
 
 
