@@ -15,6 +15,12 @@ benchmarks/results/bench_toolbox.txt.
 
     python benchmarks/bench_toolbox.py
     python benchmarks/bench_toolbox.py --figures   # the figures of docs/toolbox.md
+    python benchmarks/bench_toolbox.py --e2        # Cao's E2 on the labelled set
+
+The ``--e2`` table: max |1 - E2(d)|, d = 1..8, of the first 5000 samples of every CSV of
+``data_synthetic/`` (delay chosen as in the analysis, its default Theiler window), by
+label; written to benchmarks/results/bench_toolbox_e2.txt. It is the measurement behind a
+verdict threshold for E2.
 """
 
 from __future__ import annotations
@@ -184,8 +190,38 @@ def figures() -> None:
     fig.savefig(FIGURES / "toolbox_embedding.png", dpi=110)
 
 
+def e2_table() -> None:
+    import csv
+
+    from chaosmeas.analysis.correlation import default_theiler
+    from chaosmeas.io import read_series
+
+    folder = Path(__file__).parent.parent / "data_synthetic"
+    with open(folder / "manifest.csv", newline="", encoding="utf-8") as stream:
+        rows = [r for r in csv.DictReader(stream) if r["file"].endswith(".csv")]
+    found = []
+    for row in rows:
+        x = read_series(folder / row["file"]).values[:5000]
+        delay = int(estimate_delay(x).samples)
+        c = cao(x, 8, delay, theiler=default_theiler(delay))
+        found.append((row["label"], c.e2_deviation, float(row["noise_level"]), row["file"]))
+    found.sort()
+    lines = ["Cao E2 deviation max |1 - E2(d)|, d = 1..8, first 5000 samples, data_synthetic/"]
+    lines.append(f"{'label':<8} {'E2 dev':>7} {'noise':>6}  file")
+    lines += [f"{lab:<8} {dev:7.3f} {noise:6.2f}  {name}" for lab, dev, noise, name in found]
+    lines.append("")
+    for label in ("noise", "regular", "chaotic"):
+        devs = [dev for lab, dev, _, _ in found if lab == label]
+        lines.append(f"{label:<8} n = {len(devs):2d}  min {min(devs):.3f}  max {max(devs):.3f}")
+    print("\n".join(lines))
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "bench_toolbox_e2.txt").write_text("\n".join(lines) + "\n")
+
+
 if __name__ == "__main__":
     if "--figures" in sys.argv[1:]:
         figures()
+    elif "--e2" in sys.argv[1:]:
+        e2_table()
     else:
         main()

@@ -10,6 +10,7 @@ from chaosmeas.analysis.noise_reduction import (
     denoised_surrogate_test,
     noise_level,
     projective_noise_reduction,
+    reduce_noise,
     simple_noise_reduction,
 )
 from chaosmeas.analysis.surrogates import phase_randomised
@@ -125,3 +126,14 @@ def test_refusals():
         simple_noise_reduction(np.r_[x, np.nan])
     with pytest.raises(InputError, match="constant"):
         noise_level(np.ones(100))
+
+
+def test_reduce_noise_dispatches_by_name():
+    _, noisy = _henon(n=800)
+    assert reduce_noise(noisy, "simple", passes=1).method == "simple"
+    np.testing.assert_array_equal(
+        reduce_noise(noisy, neighbours=12).cleaned,
+        projective_noise_reduction(noisy, neighbours=12).cleaned,
+    )
+    with pytest.raises(InputError, match="unknown noise reduction"):
+        reduce_noise(noisy, "wavelet")

@@ -48,8 +48,11 @@ __all__ = [
     "denoised_surrogate_test",
     "noise_level",
     "projective_noise_reduction",
+    "reduce_noise",
     "simple_noise_reduction",
 ]
+
+METHODS = ("projective", "simple")
 
 # noise level (relative to std) above which the record is noise-dominated rather than an
 # attractor with observational noise (measured: <= 0.13 for Hénon and Lorenz at 10 %
@@ -315,6 +318,17 @@ def projective_noise_reduction(
         )
     noise_args = {"delay": delay, "theiler": theiler}
     return _finish(x, cleaned, "projective", m, delay, q, k, passes, theiler, fraction, noise_args)
+
+
+def reduce_noise(x, method: str = "projective", **options) -> NoiseReduction:
+    """:func:`projective_noise_reduction` (``method="projective"``) or
+    :func:`simple_noise_reduction` (``"simple"``) with ``options``; the one entry point
+    for the command line and the pipeline."""
+    if method == "projective":
+        return projective_noise_reduction(x, **options)
+    if method == "simple":
+        return simple_noise_reduction(x, **options)
+    raise InputError(f"unknown noise reduction {method!r}; use one of {', '.join(METHODS)}")
 
 
 def denoised_surrogate_test(
