@@ -23,6 +23,12 @@ from chaosmeas.analysis.correlation import (
 from chaosmeas.analysis.delay import DelayEstimate, estimate_delay
 from chaosmeas.analysis.dimension import DimensionEstimate, ScalingRegion, correlation_dimension
 from chaosmeas.analysis.lyapunov import LyapunovEstimate, largest_lyapunov
+from chaosmeas.analysis.noise_reduction import (
+    METHODS,
+    NoiseReduction,
+    denoised_surrogate_test,
+    reduce_noise,
+)
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
 from chaosmeas.analysis.surrogates import SurrogateTest, surrogate_test
 from chaosmeas.analysis.verdict import Verdict, VerdictRules, decide, needs_surrogates
@@ -74,6 +80,11 @@ class AnalysisConfig:
     rules: VerdictRules = field(default_factory=VerdictRules)
     lyapunov: bool = True
     lyapunov_max_samples: int = 20000
+    # issue 15 (toolbox): "projective" or "simple" nonlinear noise reduction of the record
+    # before the correlation sums (Theiler window = the delay); the surrogates are then
+    # denoised the same way and the surrogate statistic is the prediction error after
+    # denoising. None (default): off.
+    denoise: str | None = None
 
 
 @dataclass(frozen=True)
@@ -92,6 +103,7 @@ class Analysis:
     warnings: tuple[str, ...]
     timings: dict[str, float]
     lyapunov: LyapunovEstimate | None = None
+    noise_reduction: NoiseReduction | None = None  # issue 15: config.denoise
 
     def _repr_html_(self) -> str:  # Jupyter: the verdict card and the decisive panel
         from chaosmeas.analysis.report import notebook_html
@@ -156,6 +168,7 @@ class Analysis:
                 "frequency_unit": "Hz" if rate else "cycles/sample",
             },
             "lyapunov": _lyapunov_dict(self.lyapunov, rate),
+            "noise_reduction": _noise_reduction_dict(self.noise_reduction),
             "reasons": list(self.verdict.reasons),
             "warnings": list(self.warnings),
             "timings_s": {k: float(v) for k, v in self.timings.items()},
@@ -169,6 +182,24 @@ def _lyapunov_dict(estimate: LyapunovEstimate | None, rate: float | None) -> dic
     if estimate is None:
         return {"value": None, "uncertainty": None, "unit": "1/s" if rate else "1/sample"}
     return estimate.as_dict()
+
+
+def _noise_reduction_dict(nr: NoiseReduction | None) -> dict | None:
+    """The ``noise_reduction`` entry (issue 15): None when the record was not denoised."""
+    if nr is None:
+        return None
+    return {
+        "method": nr.method,
+        "noise_level_before": nr.noise_before,
+        "noise_level_after": nr.noise_after,
+        "correction_rms": nr.correction_rms,
+        "suspect": nr.suspect,
+        "dimension": nr.dimension,
+        "manifold_dimension": nr.manifold_dimension,
+        "neighbours": nr.neighbours,
+        "passes": nr.passes,
+        "theiler": nr.theiler,
+    }
 
 
 def _floats(values) -> list:
@@ -219,6 +250,8 @@ def _validate(values, sampling_rate, config: AnalysisConfig) -> tuple[np.ndarray
         raise InputError("the signal is constant: there is nothing to analyse")
     if sampling_rate is not None and not (math.isfinite(sampling_rate) and sampling_rate > 0):
         raise InputError(f"sampling rate must be a positive number, got {sampling_rate!r}")
+    if config.denoise is not None and config.denoise not in METHODS:
+        raise InputError(f"denoise must be one of {', '.join(METHODS)}, got {config.denoise!r}")
     if config.surrogates not in ("auto", "always", "never"):
         raise InputError(
             f"surrogates must be 'auto', 'always' or 'never', got {config.surrogates!r}"
@@ -262,6 +295,15 @@ def analyse(
             "smaller --max-dim or a shorter --delay"
         )
     tick("delay", start)
+
+    # issue 15 (toolbox): optional noise reduction, default off
+    raw, noise_reduction = x, None
+    if config.denoise is not None:
+        start = time.perf_counter()
+        noise_reduction = reduce_noise(x, config.denoise, theiler=theiler)
+        warnings.extend(f"noise reduction: {w}" for w in noise_reduction.warnings)
+        x = noise_reduction.cleaned
+        tick("denoise", start)
 
     # 2.-3. embedding and correlation sums
     start = time.perf_counter()
@@ -311,14 +353,28 @@ def analyse(
             warnings.append(f"the surrogate test used the first {segment.size} of {x.size} samples")
         d2 = dimension.value if dimension.value is not None else 2.0
         m_pred = int(min(config.max_dim, max(2, math.ceil(d2) + 1)))
-        test = surrogate_test(
-            segment,
-            config.surrogate_statistic,
-            n_surrogates=config.n_surrogates,
-            seed=config.seed,
-            delay=tau,
-            dimension=m_pred,
-        )
+        if noise_reduction is None:
+            test = surrogate_test(
+                segment,
+                config.surrogate_statistic,
+                n_surrogates=config.n_surrogates,
+                seed=config.seed,
+                delay=tau,
+                dimension=m_pred,
+            )
+        else:  # issue 15: surrogates of the raw record, denoised like the data
+
+            def denoise(series):
+                return reduce_noise(series, config.denoise, theiler=theiler).cleaned
+
+            test = denoised_surrogate_test(
+                raw[: config.surrogate_max_samples],
+                denoise,
+                dimension=m_pred,
+                delay=tau,
+                n_surrogates=config.n_surrogates,
+                seed=config.seed,
+            )
     tick("surrogates", start)
 
     # 5b. largest Lyapunov exponent (Rosenstein 1993, Kantz 1994): evidence beside the
@@ -366,6 +422,7 @@ def analyse(
         warnings=tuple(warnings),
         timings=timings,
         lyapunov=lyapunov,
+        noise_reduction=noise_reduction,
     )
 
 
