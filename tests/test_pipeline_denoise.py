@@ -28,9 +28,7 @@ def test_denoised_henon_analysis_reports_the_reduction():
 
 def test_denoised_white_noise_is_not_made_chaotic():
     x = white_noise(1500, seed=4)
-    result = analyse(
-        x, config=AnalysisConfig(max_dim=6, surrogates="always", denoise="projective")
-    )
+    result = analyse(x, config=AnalysisConfig(max_dim=6, surrogates="always", denoise="projective"))
     assert result.noise_reduction.suspect
     assert result.surrogates.statistic == "prediction_error_after_denoising"
     assert not result.surrogates.rejected
