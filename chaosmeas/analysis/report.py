@@ -555,6 +555,7 @@ h1 { font-size: 1.4em; margin: 0.3em 0; } h2 { margin-top: 1.6em; }
 .decisive dt { font-size: 0.85em; color: #555; } .decisive dd { margin: 0; font-weight: 600; }
 .grid { display: grid; gap: 16px; align-items: start;
         grid-template-columns: repeat(auto-fill, minmax(min(576px, 100%), 1fr)); }
+.single figure { margin-bottom: 1em; }
 figure { margin: 0; } figcaption { font-size: 0.9em; color: #444; }
 img { display: block; max-width: 100%; height: auto; }
 table { border-collapse: collapse; max-width: 100%; }
@@ -615,7 +616,7 @@ def _html(analysis, series: Series, summary: dict, images) -> str:
     ]
     if by_section.get("decisive"):
         parts.append("<h2>The decisive picture (section 5 of Popp &amp; Stelter 1990)</h2>")
-        parts.append('<div class="grid">' + "".join(by_section["decisive"]) + "</div>")
+        parts.append('<div class="single">' + "".join(by_section["decisive"]) + "</div>")
     if by_section.get("figure 15"):
         parts.append("<h2>The evidence of figure 15 (Popp &amp; Stelter 1990)</h2>")
         parts.append('<div class="grid">' + "".join(by_section["figure 15"]) + "</div>")
