@@ -11,6 +11,7 @@ import math
 import re
 import types
 from dataclasses import replace
+from html.parser import HTMLParser
 
 import numpy as np
 import pytest
@@ -61,7 +62,7 @@ def test_report_folder_holds_summary_panels_and_html(case, tmp_path):
     html = (out / "report.html").read_text()
     assert f'<p class="label" style="background:{report.COLOURS["chaotic"]}">chaotic</p>' in html
     for text in summary["reasons"] + summary["warnings"]:
-        assert report.html.escape(prose(text)) in html
+        assert report.html.escape(prose(text, "um")) in html
     assert "+-" not in html and not re.search(r"\d um\b", html)
     assert 'id="numbers"' in html and 'id="verdict"' in html
     # self-contained: every panel embedded byte for byte, shown at 96 CSS px per inch (its
@@ -338,3 +339,163 @@ def test_summary_line_states_verdict_dimension_delay_and_size(case):
     assert "surrogates: linear Gaussian null rejected" in text
     assert "+-" not in text
     assert re.search(r"time taken \d+\.\d\d s", text)
+
+
+# ----------------------------------------------------------------------------------------
+# the page as a reader meets it: the text of each part, parsed from the HTML
+
+
+class _Text(HTMLParser):
+    """The visible text of every element with an id, and of every <li>, <th> and <td>."""
+
+    def __init__(self):
+        super().__init__()
+        self.open: list[tuple[str, str | None]] = []
+        self.by_id: dict[str, str] = collections.defaultdict(str)
+        self.items: list[str] = []
+        self.cells: list[list[str]] = []
+        self.sections: list[str] = []  # the <h3> headings, with the items under each
+        self.under: dict[str, list[str]] = collections.defaultdict(list)
+        self.text = ""
+
+    def handle_starttag(self, tag, attrs):
+        self.open.append((tag, dict(attrs).get("id")))
+        if tag == "li":
+            self.items.append("")
+        if tag == "tr":
+            self.cells.append([])
+        if tag in ("th", "td") and self.cells:
+            self.cells[-1].append("")
+        if tag == "h3":
+            self.sections.append("")
+
+    def handle_endtag(self, tag):
+        while self.open:
+            if self.open.pop()[0] == tag:
+                break
+        if tag == "li" and self.sections:
+            self.under[self.sections[-1]].append(self.items[-1])
+
+    def handle_data(self, data):
+        if any(tag in ("style", "title") for tag, _ in self.open):
+            return
+        self.text += data
+        for _, id_ in self.open:
+            if id_:
+                self.by_id[id_] += data
+        tags = [tag for tag, _ in self.open]
+        if "li" in tags:
+            self.items[-1] += data
+        if ("th" in tags or "td" in tags) and self.cells:
+            self.cells[-1][-1] += data
+        if tags and tags[-1] == "h3":
+            self.sections[-1] += data
+
+
+def parsed(page: str) -> _Text:
+    parser = _Text()
+    parser.feed(page)
+    return parser
+
+
+def _typography(text: str, where: str) -> None:
+    """The report's typography in ``text``: no ASCII stand-ins, no Python leftovers, a
+    value and its uncertainty rounded to the same decimal place."""
+    assert "+-" not in text, f"{where}: '+-' in {text!r}"
+    assert not re.search(r"\d ?um\b", text), f"{where}: 'um' in {text!r}"
+    assert not re.search(r"\b(None|nan|inf)\b", text), f"{where}: a Python leftover in {text!r}"
+    for value, uncertainty in re.findall(r"(-?\d+(?:\.\d+)?) ± (\d+(?:\.\d+)?)", text):
+        decimals = [len(x.partition(".")[2]) for x in (value, uncertainty)]
+        assert decimals[0] == decimals[1], f"{where}: {value} ± {uncertainty}"
+    for radius in re.finditer(r"\br = [-\d.e+]+(?: (?:to|\.\.) [-\d.e+]+)?(.{0,16})", text):
+        assert re.match(r" (µm|arbitrary units)", radius.group(1)), (
+            f"{where}: a radius without a unit: {radius.group(0)!r}"
+        )
+
+
+@pytest.fixture(scope="module")
+def beam_page(tmp_path_factory):
+    """A regular two-line signal in µm with instrument metadata, as the bundled beam file."""
+    folder = tmp_path_factory.mktemp("beam")
+    rate = 1000.0
+    t = np.arange(4000) / rate
+    x = 40.0 * np.sin(2 * np.pi * 32.0 * t) + 10.0 * np.sin(2 * np.pi * 64.0 * t)
+    x += np.random.default_rng(0).normal(0.0, 0.4, t.size)
+    path = folder / "beam.csv"
+    path.write_text("# instrument: vibrometer 7\ntime_s,displacement_um\n"
+                    + "".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, x)))  # fmt: skip
+    series = read_series(path)
+    analysis = analyse(series.values, series.sampling_rate, AnalysisConfig(max_dim=4))
+    out = write_report(analysis, series, folder / "report")
+    return series, analysis, (out / "report.html").read_text(encoding="utf-8")
+
+
+@pytest.fixture(scope="module")
+def henon_page(case, tmp_path_factory):
+    series, analysis = case
+    out = write_report(analysis, series, tmp_path_factory.mktemp("henon") / "report")
+    return series, analysis, (out / "report.html").read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize("which", ["beam_page", "henon_page"])
+def test_every_number_on_the_page_reads_as_a_physicist_writes_it(which, request):
+    page = request.getfixturevalue(which)[2]
+    text = parsed(page)
+    for part in ("verdict", "numbers"):
+        _typography(text.by_id[part], part)
+        # shares are never rounded onto the ends (99.96%, not 100.0%)
+        assert not re.search(r"\b(100|0)\.0+%", text.by_id[part]), text.by_id[part]
+    for heading in ("Reasons", "Warnings"):
+        for item in text.under[heading]:
+            _typography(item, heading)
+            assert not re.match(r"(its|it|this|they)\b", item), f"{heading}: {item!r}"
+    for name, value in (row for row in text.cells if len(row) == 2):
+        assert value.strip(), f"the row {name!r} is empty"
+
+
+def test_the_regular_page_has_the_numbers_the_issue_asked_for(beam_page):
+    _, analysis, page = beam_page
+    text = parsed(page)
+    card = text.by_id["verdict"]
+    rows = {name: value for name, value in (r for r in text.cells if len(r) == 2)}
+    assert card.startswith("regular")
+    assert re.search(r"\d+(\.\d+)?% of the power in 2 lines at 32, 64 Hz", card)
+    if analysis.dimension.value is not None:
+        assert re.search(r"r = [\d.]+ to [\d.]+ µm \(a factor", card)
+    # the surrogate test was not needed, and the table says why in words
+    assert rows["surrogate test"].startswith(
+        "not run: not needed, because the spectrum consists of lines"
+    )
+    T = analysis.delay.samples
+    assert rows["delay T"].startswith(f"{T} samples = {T:g} ms")
+    assert rows["Theiler window"].endswith(" ms")
+    assert rows["unit of the signal"] == "µm"
+    assert rows["sampling rate"].startswith("1000 Hz")
+    assert rows["spectral lines"].endswith("at 32, 64 Hz")
+    assert "largest Lyapunov exponent λ1" in rows
+    assert rows["instrument"] == "vibrometer 7"  # the file's metadata table
+    assert 'id="metadata"' in page and 'id="time_zoom"' in page
+
+
+def test_the_chaotic_page_gives_lambda1_and_the_surrogate_numbers(henon_page):
+    _, analysis, page = henon_page
+    text = parsed(page)
+    rows = {name: value for name, value in (r for r in text.cells if len(r) == 2)}
+    estimate = analysis.lyapunov
+    assert rows["largest Lyapunov exponent λ1"].startswith(
+        with_uncertainty(estimate.value, estimate.uncertainty, estimate.unit)
+    )
+    assert rows["surrogate test"].startswith("linear Gaussian null rejected")
+    assert text.by_id["verdict"].startswith("chaotic")
+    # every figure has a caption and is embedded, none is missing from its section
+    assert text.text.count("(fig. 15") == 5
+
+
+def test_the_time_zoom_shows_a_few_periods(beam_page):
+    series, analysis, _ = beam_page
+    ax = figures.time_zoom_panel(analysis, series).axes[0]
+    t, z = ax.lines[0].get_xydata().T
+    assert ax.get_xlabel() == "t [ms]"
+    rising = np.count_nonzero((z[:-1] < 0) & (z[1:] >= 0))  # one upward crossing a period
+    assert abs(rising - figures.ZOOM_PERIODS) <= 1
+    assert t[-1] == pytest.approx(figures.ZOOM_PERIODS * 1000 / 32.0, rel=0.1)

@@ -77,6 +77,20 @@ def test_units_as_a_physicist_writes_them():
 def test_prose_uses_the_report_typography():
     assert prose("D2 = 1.08 +- 0.06 over 4.6 um") == "D2 = 1.08 ± 0.06 over 4.6 µm"
     assert prose("a sum of lumen") == "a sum of lumen"  # only "um" after a number
+    # one formatter: a value and its uncertainty written elsewhere are re-rounded here
+    assert prose("D2 = 2.10 +- 0.4") == "D2 = 2.1 ± 0.4"
+    assert prose("lambda1 0.071 +- 0.26 1/s") == "lambda1 0.07 ± 0.26 1/s"
+
+
+def test_prose_gives_a_radius_the_unit_of_the_file():
+    text = "a plateau over r = 4.6 .. 35.3 (a factor 7.7); counts above r = 46.55 are estimated"
+    assert prose(text, "um") == (
+        "a plateau over r = 4.6 to 35.3 µm (a factor 7.7); counts above r = 46.55 µm are estimated"
+    )
+    assert prose("r = 3e-05 .. 0.001.", None) == "r = 3e-05 .. 0.001."  # no unit given
+    assert prose("r = 3e-05 .. 0.001.", "") == "r = 3e-05 to 0.001 arbitrary units."
+    for already in ("r = 4.6 µm", "r = 4.6 to 35.3 µm", "r = 12 arbitrary units", "r = 2%"):
+        assert prose(already, "um") == already
 
 
 def test_numbers_durations_and_resolution():

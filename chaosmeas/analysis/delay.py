@@ -222,14 +222,14 @@ def estimate_delay(
     else:
         if mi_min is not None and zero > ACF_MI_RATIO * mi_min:
             doubts.append(
-                f"its first zero at lag {zero:.1f} lies beyond {ACF_MI_RATIO:g}x the first "
-                f"mutual-information minimum ({mi_min})"
+                f"the autocorrelation's first zero at lag {zero:.1f} samples lies beyond "
+                f"{ACF_MI_RATIO:g}x the first mutual-information minimum ({mi_min} samples)"
             )
         if segments and not _zero_is_stable(segments):
             shown = ", ".join("none" if z is None else f"{z:.0f}" for z in segments)
             doubts.append(
-                f"its first zero is unstable over quarters of the record ({shown}), as on "
-                "lobe-switching flows"
+                "the autocorrelation's first zero is unstable over quarters of the record "
+                f"({shown} samples), as on lobe-switching flows"
             )
     if not doubts:
         return result(

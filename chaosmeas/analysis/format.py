@@ -147,10 +147,33 @@ def duration(seconds: float, digits: int = 3) -> str:
 
 _PLUS_MINUS = re.compile(r"\s*\+-\s*")
 _UNIT_AFTER_NUMBER = re.compile(r"(?<=\d )um\b|(?<=\d)um\b")
+_NUMBER = r"-?\d+(?:\.\d+)?(?:e[+-]?\d+)?"
+_WITH_UNCERTAINTY = re.compile(rf"({_NUMBER}) ± ({_NUMBER})")
+# a radius "r = 4.6 .. 35.3" or "r = 46.55"; prose() checks it has no unit yet
+_RADIUS = re.compile(rf"\br = ({_NUMBER})(?: \.\. ({_NUMBER}))?(?![\d.]*\d)")
 
 
-def prose(text: str) -> str:
+def prose(text: str, unit: str | None = None) -> str:
     """Sentences written by the analysis stages in ASCII, in the report's typography:
-    "+-" -> "±", "um" after a number -> "µm"."""
+    "+-" -> "±" with both numbers re-rounded by :func:`with_uncertainty` (so "2.10 +- 0.4"
+    reads "2.1 ± 0.4" as in the table), "um" after a number -> "µm"; with ``unit`` (the
+    unit of the file) a radius without one gets it: "r = 4.6 .. 35.3" -> "r = 4.6 to
+    35.3 µm", "r = 46.55" -> "r = 46.55 µm"."""
     text = _PLUS_MINUS.sub(" ± ", str(text))
-    return _UNIT_AFTER_NUMBER.sub("µm", text)
+    text = _UNIT_AFTER_NUMBER.sub("µm", text)
+    text = _WITH_UNCERTAINTY.sub(
+        lambda m: with_uncertainty(float(m.group(1)), float(m.group(2))), text
+    )
+    if unit is None:
+        return text
+    label = unit_label(unit)
+    has_unit = re.compile(rf"[^\W\d_]| ?(\.\.|to\b|%|µ|arbitrary\b|{re.escape(label)})")
+
+    def radius(m: re.Match) -> str:
+        if has_unit.match(m.string, m.end()):
+            return m.group(0)
+        if m.group(2) is None:
+            return f"r = {m.group(1)} {label}"
+        return f"r = {m.group(1)} to {m.group(2)} {label}"
+
+    return _RADIUS.sub(radius, text)

@@ -326,7 +326,7 @@ def why(analysis, series: Series | None = None) -> str:
             f"{number(d.growth_per_dimension, 2)} per dimension) and form no plateau: noise."
         )
     reasons = analysis.verdict.reasons
-    first = prose(reasons[0]) if reasons else "no evidence"
+    first = prose(reasons[0], _unit_of(analysis, series)) if reasons else "no evidence"
     return f"The evidence does not settle it: {first}."
 
 
@@ -379,10 +379,11 @@ def format_summary(analysis, series: Series) -> str:
     lines.append(f"  spectrum: {lines_text(analysis)}")
     lines.append(f"  surrogates: {surrogates_outcome(analysis)}")
     lines.append(f"  largest Lyapunov exponent: {lyapunov_text(analysis)}")
+    unit = _unit_of(analysis, series)
     for reason in analysis.verdict.reasons:
-        lines.append(f"  - {prose(reason)}")
+        lines.append(f"  - {prose(reason, unit)}")
     for warning in _unique([*series.warnings, *analysis.warnings]):
-        lines.append(f"  warning: {prose(warning)}")
+        lines.append(f"  warning: {prose(warning, unit)}")
     lines.append(f"  time taken {_total_time(analysis):.2f} s (the analysis, reading excluded)")
     return "\n".join(lines)
 
@@ -480,7 +481,7 @@ def _is_scalar(value) -> bool:
     return value is None or isinstance(value, (str, bool, int, float, np.integer, np.floating))
 
 
-def _plain(value) -> str:
+def _plain(value, unit: str | None = None) -> str:
     if value is None:
         return "n/a"
     if isinstance(value, (bool, np.bool_)):
@@ -489,15 +490,16 @@ def _plain(value) -> str:
         return str(int(value))
     if isinstance(value, (float, np.floating)):
         return number(float(value))
-    return prose(str(value))
+    return prose(str(value), unit)
 
 
-def evidence_rows(analysis) -> list[tuple[str, str, str, str, str]]:
+def evidence_rows(analysis, series: Series | None = None) -> list[tuple[str, str, str, str, str]]:
     """(name, supports, strength, value, detail) of ``analysis.verdict.evidence``, when the
     verdict carries an evidence table; [] otherwise."""
     evidence = getattr(analysis.verdict, "evidence", None) or ()
+    unit = _unit_of(analysis, series)
     return [
-        tuple(_plain(getattr(item, key, None)) for key in
+        tuple(_plain(getattr(item, key, None), unit) for key in
               ("name", "supports", "strength", "value", "detail"))
         for item in evidence
     ]  # fmt: skip
@@ -596,11 +598,11 @@ def _table(rows, header=None, id_=None) -> str:
     return f"<table{attribute}>{head}{body}</table>"
 
 
-def _list(items) -> str:
+def _list(items, unit: str) -> str:
     items = list(items)
     if not items:
         return "<p>none</p>"
-    return "<ul>" + "".join(f"<li>{html.escape(prose(i))}</li>" for i in items) + "</ul>"
+    return "<ul>" + "".join(f"<li>{html.escape(prose(i, unit))}</li>" for i in items) + "</ul>"
 
 
 def _html(analysis, series: Series, summary: dict, images) -> str:
@@ -621,10 +623,11 @@ def _html(analysis, series: Series, summary: dict, images) -> str:
         parts.append("<h2>The evidence of figure 15 (Popp &amp; Stelter 1990)</h2>")
         parts.append('<div class="grid">' + "".join(by_section["figure 15"]) + "</div>")
     parts.append("<h2>Details</h2>")
-    parts.append("<h3>Reasons</h3>" + _list(analysis.verdict.reasons))
-    parts.append("<h3>Warnings</h3>" + _list(summary.get("warnings", [])))
+    unit = _unit_of(analysis, series)
+    parts.append("<h3>Reasons</h3>" + _list(analysis.verdict.reasons, unit))
+    parts.append("<h3>Warnings</h3>" + _list(summary.get("warnings", []), unit))
     parts.append("<h3>Numbers</h3>" + _table(numbers_table(analysis, series), id_="numbers"))
-    evidence = evidence_rows(analysis)
+    evidence = evidence_rows(analysis, series)
     if evidence:
         header = ("evidence", "supports", "strength", "value", "detail")
         parts.append("<h3>Evidence table</h3>" + _table(evidence, header, id_="evidence"))
