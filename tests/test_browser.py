@@ -126,9 +126,8 @@ def screenshot(page: Path, width: int, height: int, path: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def page(tmp_path_factory) -> Path:
-    """report.html of a real analysis through the real reader: a noisy two-line signal in
-    µm with instrument metadata (a regular verdict, no surrogate panel) is cheap; a
-    Hénon series adds the surrogate and Lyapunov panels."""
+    """report.html of a real analysis through the real reader: a noisy sine in µm with
+    instrument metadata (a regular verdict; cheap to analyse, ten panels to decode)."""
     folder = tmp_path_factory.mktemp("browser")
     rate = 1000.0
     t = np.arange(3000) / rate
