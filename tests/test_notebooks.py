@@ -8,12 +8,14 @@ a test of the library through its public API. nbclient, nbformat and ipykernel a
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
 import pytest
 
-NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS = ROOT / "notebooks"
 # the five notebooks issue 8 asks for
 EXPECTED = (
     "01_violin_string.ipynb",
@@ -66,9 +68,14 @@ def test_stored_without_outputs(path: Path):
 
 
 @pytest.mark.parametrize("path", _notebook_paths(), ids=lambda p: p.stem)
-def test_notebook_executes(path: Path):
+def test_notebook_executes(path: Path, monkeypatch):
     """Run every cell in a fresh kernel, in the notebooks folder; any error (including a
-    failed assertion of a fact the notebook shows) fails the test with that cell's error."""
+    failed assertion of a fact the notebook shows) fails the test with that cell's error.
+    The kernel imports the chaosmeas of this checkout (PYTHONPATH), not whichever one is
+    installed."""
+    monkeypatch.setenv(
+        "PYTHONPATH", os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    )
     nbclient = _require("nbclient")
     _require("ipykernel")
     from nbclient.exceptions import CellExecutionError
