@@ -474,6 +474,12 @@ def test_the_regular_page_has_the_numbers_the_issue_asked_for(beam_page):
     assert rows["spectral lines"].endswith("at 32, 64 Hz")
     assert "largest Lyapunov exponent λ1" in rows
     assert rows["instrument"] == "vibrometer 7"  # the file's metadata table
+    assert rows["record kind"].startswith("flow (detected): ")
+    # the evidence table never rounds a value onto an integer it is not (0.9996, not 1)
+    (spectrum,) = [r for r in text.cells if len(r) == 5 and r[0] == "spectrum"]
+    fraction = analysis.spectrum.line_fraction
+    assert fraction < 1 and float(spectrum[3]) != 1.0
+    assert float(spectrum[3]) == pytest.approx(fraction, abs=1e-3)
     assert 'id="metadata"' in page and 'id="time_zoom"' in page
 
 

@@ -441,6 +441,13 @@ def numbers_table(analysis, series: Series | None = None) -> list[tuple[str, str
     rows.append(("spectral flatness", number(analysis.spectrum.flatness, 2)))
     rows.append(("largest Lyapunov exponent λ1", lyapunov_text(analysis)))
     rows.append(("surrogate test", surrogates_outcome(analysis)))
+    kind = getattr(analysis, "kind", None)
+    if kind is not None and hasattr(kind, "reason"):
+        text = f"{kind.kind} ({kind.source}): {prose(kind.reason, unit)}"
+        period = getattr(kind, "period", None)
+        if period is not None:
+            text += f"; the points repeat with period {period.p}"
+        rows.append(("record kind", text))
     rows.extend(_new_fields(analysis))
     rows.append(("time taken", f"{_total_time(analysis):.2f} s (the analysis)"))
     return rows
@@ -451,7 +458,7 @@ def numbers_table(analysis, series: Series | None = None) -> list[tuple[str, str
 # as it is, so the report never hides a number the analysis computed
 _SHOWN = {
     "n_samples", "sampling_rate", "config", "delay", "correlation", "dimension", "spectrum",
-    "surrogates", "verdict", "warnings", "timings", "lyapunov",
+    "surrogates", "verdict", "warnings", "timings", "lyapunov", "kind",
 }  # fmt: skip
 
 
@@ -489,8 +496,19 @@ def _plain(value, unit: str | None = None) -> str:
     if isinstance(value, (int, np.integer)):
         return str(int(value))
     if isinstance(value, (float, np.floating)):
-        return number(float(value))
+        return _not_onto_an_integer(float(value))
     return prose(str(value), unit)
+
+
+def _not_onto_an_integer(value: float) -> str:
+    """Three significant digits, more when three would round a value that is not an
+    integer onto one (a line fraction 0.99957 is "0.9996", not "1")."""
+    text = number(value)
+    for digits in range(4, 10):
+        if value == round(value) or float(text) != round(value):
+            break
+        text = number(value, digits)
+    return text
 
 
 def evidence_rows(analysis, series: Series | None = None) -> list[tuple[str, str, str, str, str]]:
