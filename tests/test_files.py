@@ -51,5 +51,5 @@ def test_failure_inside_the_block_keeps_the_old_file_and_leaves_no_temporary(tmp
 
 
 def test_a_folder_is_refused_with_the_option_name(tmp_path):
-    with pytest.raises(InputError, match="--out .* is a folder"):
+    with pytest.raises(InputError, match=r"--out .* is a folder"):
         atomic_write(tmp_path, "x", what="--out")

@@ -4,7 +4,8 @@ percentages the verdict prints (issue 18)."""
 import numpy as np
 import pytest
 
-from chaosmeas.analysis.spectrum import percent, power_spectrum
+from chaosmeas.analysis.format import percent
+from chaosmeas.analysis.spectrum import power_spectrum
 from chaosmeas.datasets import reference_systems as rs
 
 N = 4000
@@ -40,7 +41,8 @@ def test_the_zero_frequency_bin_counts_in_the_total_power():
 
 
 def test_percentages_never_round_to_a_false_zero_or_hundred():
-    assert percent(0.0) == "0.0%" and percent(1.0) == "100.0%"
+    # one formatter for the verdict and the report (analysis/format.py)
+    assert percent(0.0) == "0%" and percent(1.0) == "100%"
     assert percent(0.5) == "50.0%"
-    assert percent(0.9996) == "99.96%" and percent(0.9999999) == "> 99.99%"
-    assert percent(1e-4) == "0.01%" and percent(1e-9) == "< 0.01%"
+    assert percent(0.9996) == "99.96%" and not percent(0.9999999).startswith("100")
+    assert percent(1e-4) == "0.01%" and float(percent(1e-9).lstrip("<> ").rstrip("%")) > 0

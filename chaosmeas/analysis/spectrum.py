@@ -22,7 +22,7 @@ from scipy import signal
 
 from chaosmeas.errors import InputError
 
-__all__ = ["Spectrum", "percent", "power_spectrum"]
+__all__ = ["Spectrum", "power_spectrum"]
 
 
 @dataclass(frozen=True)
@@ -129,15 +129,3 @@ def _lines(p: np.ndarray, contrast: float, neighbourhood: int):
             contrasts.append(ratio)
             in_line[max(0, k - half_lobe) : k + half_lobe + 1] = True
     return lines, contrasts, in_line
-
-
-def percent(fraction: float) -> str:
-    """A fraction as a percentage that never rounds to a false 0 % or 100 %: 0.99955 ->
-    "99.96%", 0.9999999 -> "> 99.99%", 1e-4 -> "0.01%", 1e-9 -> "< 0.01%"; exactly 0 and
-    1 -> "0.0%" and "100.0%"."""
-    fraction = float(fraction)
-    for decimals in (1, 2):
-        text = f"{100 * fraction:.{decimals}f}"
-        if not (0 < fraction < 1) or float(text) not in (0.0, 100.0):
-            return text + "%"
-    return "> 99.99%" if fraction > 0.5 else "< 0.01%"

@@ -66,9 +66,10 @@ from chaosmeas.analysis.dimension import (
     eckmann_ruelle_bound,
 )
 from chaosmeas.analysis.embedding_dimension import CaoEstimate
+from chaosmeas.analysis.format import percent
 from chaosmeas.analysis.kind import Period
 from chaosmeas.analysis.lyapunov import LyapunovEstimate
-from chaosmeas.analysis.spectrum import Spectrum, percent
+from chaosmeas.analysis.spectrum import Spectrum
 from chaosmeas.analysis.surrogates import SurrogateTest
 
 __all__ = [
