@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "chaosmeas.cli.synth",
     "chaosmeas.cli.map",
     "chaosmeas.cli.batch",
+    "chaosmeas.cli.denoise",
 )
 
 
