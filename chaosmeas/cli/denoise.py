@@ -14,8 +14,6 @@ import argparse
 import io
 import sys
 
-import numpy as np
-
 from chaosmeas.errors import InputError
 
 
@@ -73,6 +71,8 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np  # here, not at the top: building the parser imports no numpy
+
     from chaosmeas._files import atomic_write
     from chaosmeas.io import read_series
 
