@@ -132,16 +132,17 @@ def test_analyse_file_preset_reaches_analyse(tmp_path, monkeypatch):
 
 
 def test_simulate_preset_and_rtol_reach_the_engine(tmp_path, monkeypatch):
-    import chaosmeas.sim.engine as engine
+    # chaosmeas simulate runs the engine through the one protocol (chaosmeas.sim.protocols)
+    import chaosmeas.sim.protocols as protocols
 
-    real = engine.simulate
+    real = protocols.simulate
     seen = []
 
     def spy(*args, options=None, **kwargs):
         seen.append(options)
         return real(*args, options=options, **kwargs)
 
-    monkeypatch.setattr(engine, "simulate", spy)
+    monkeypatch.setattr(protocols, "simulate", spy)
     assert main(["simulate", "model_a", "--duration", "5", "--preset", "fast"]) == 0
     assert seen[-1].rtol == presets.SIMULATION_PRESETS["fast"].settings["rtol"]
     assert seen[-1].event_tol == presets.SIMULATION_PRESETS["fast"].settings["event_tol"]
