@@ -190,7 +190,7 @@ def test_batch_with_two_corrupt_files_returns_a_row_for_every_file(client, tmp_p
     paths = [good, garbage, sine, truncated]
     out = tmp_path / "results.parquet"
     code = main(["analyse-batch", *map(str, paths), "--scheduler", client.scheduler.address,
-                 "--out", str(out), "--preset", "fast", "--no-progress"])  # fmt: skip
+                 "--out", str(out), "--preset", "fast"])  # fmt: skip
     assert code == 0
     table = pd.read_parquet(out)
     assert table["path"].tolist() == [str(p) for p in paths]  # every file, in order
@@ -204,4 +204,8 @@ def test_batch_with_two_corrupt_files_returns_a_row_for_every_file(client, tmp_p
     assert abs(henon_row["d2"] - 1.22) < 3 * max(henon_row["d2_uncertainty"], 0.03)
     assert sine_row["verdict"] == "regular"
     assert henon_row["n_samples"] == 5000 and henon_row["sampling_rate_hz"] == rate
-    assert "2 failed" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "2 failed" in captured.out
+    # the progress bar is on by default and silent off a terminal (no bar in a log)
+    assert "%|" not in captured.err and "analyse-batch:" not in captured.err
+    assert "Completed" not in captured.out  # Dask's text bar, which printed 89 lines

@@ -199,7 +199,9 @@ def analyse_batch(
 ):
     """Analyse every file on the Dask ``client``; a DataFrame with one row per path, in
     the order given. ``out`` (Parquet) is written atomically when all rows are in."""
-    from distributed import wait
+    from distributed import as_completed
+
+    from chaosmeas.scale.progress import progress_bar
 
     settings = settings or BatchSettings()
     paths = [str(p) for p in paths]
@@ -211,11 +213,11 @@ def analyse_batch(
         client.submit(analyse_one, p, settings, f, key=f"analyse-file-{token}-{i}")
         for i, (p, f) in enumerate(zip(paths, folders))
     ]
-    if progress:
-        from distributed import progress as dask_progress
-
-        dask_progress(futures, notebook=False)
-    wait(futures)
+    # one bar rule for every command: drawn on a terminal, silent in a log or a pipe
+    bar = progress_bar(len(futures), "analyse-batch", "file", enabled=progress)
+    for _ in as_completed(futures):
+        bar.update(1)
+    bar.close()
     rows = []
     for path, future in zip(paths, futures):
         try:
