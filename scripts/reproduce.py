@@ -49,6 +49,20 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 FIGURES = ROOT / "docs" / "figures"
 PAGE = ROOT / "docs" / "reproduction.md"
+# everything from this line on is written by hand (findings beyond the paper's figures) and
+# kept when the page is regenerated
+HAND_WRITTEN = "<!-- hand-written below this line: scripts/reproduce.py keeps it -->"
+
+
+def hand_written_tail() -> str:
+    """The page's hand-written part, from :data:`HAND_WRITTEN` on ("" when it has none)."""
+    if not PAGE.exists():
+        return ""
+    text = PAGE.read_text(encoding="utf-8")
+    at = text.find(HAND_WRITTEN)
+    return "" if at < 0 else "\n" + text[at:]
+
+
 DPI = 100
 
 # the engine's default tolerances and a 100x tighter pair for the tolerance studies
@@ -1007,7 +1021,7 @@ copy the paper's figures, so each section states in words what the paper shows, 
 get, and whether they agree. Conventions: non-dimensional time tau = omega0 t (omega2 t
 for model B), the paper's parameters (section 3) unless stated, the friction sign of
 eqs. (1)-(2) (the printed (9)/(11) have the opposite sign, with which nothing
-self-excites; see `chaosmeas/sim/models.py`). Engine tolerances rtol = 1e-10, atol =
+self-excites; see `chaosmeas/sim/models/paper.py`). Engine tolerances rtol = 1e-10, atol =
 1e-12 (default) and rtol = 1e-12, atol = 1e-14 (tight). **p** is the smallest number of
 forcing periods (model A) or event-section crossings (model B: stick -> slip of mass 2)
 after which the section point repeats to 1e-6 of the attractor's size; p <= {MAX_PERIOD}
@@ -1258,7 +1272,7 @@ def main() -> None:
         STAGES[name](ctx)
         print(f"[{name}] {time.time() - t:.0f} s", flush=True)
     if not args.only:
-        PAGE.write_text(write_page(ctx.facts), encoding="utf-8")
+        PAGE.write_text(write_page(ctx.facts) + hand_written_tail(), encoding="utf-8")
         print(f"wrote {PAGE} in {time.time() - start:.0f} s")
 
 

@@ -61,12 +61,16 @@ def test_csv_numbers_round_trip_in_the_shortest_form():
         csv_text(["a"], np.zeros((1, 1)), kind="samples")
 
 
-def test_the_kinds_written_are_the_kinds_the_analysis_reads():
-    from chaosmeas.analysis import kind
-    from chaosmeas.io import write
+@pytest.mark.parametrize("stated", ["flow", "map"])
+def test_the_kind_a_file_states_is_the_kind_the_analysis_reads(tmp_path, stated):
+    from chaosmeas.analysis.kind import kind_from_metadata
+    from chaosmeas.io import read_series
 
-    assert write.KIND_KEY == kind.KIND_KEY
-    assert set(write.KINDS) == set(kind.KINDS)
+    path = tmp_path / "record.csv"
+    values = np.sin(0.37 * np.arange(400.0))
+    path.write_text(csv_text(["n", "x1"], np.c_[np.arange(400.0), values], kind=stated))
+    series = read_series(path)
+    assert kind_from_metadata(series.metadata) == stated
 
 
 def test_simulate_csv_has_units_kind_and_short_numbers(tmp_path, capsys):

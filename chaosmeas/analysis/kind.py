@@ -37,6 +37,10 @@ import numpy as np
 
 from chaosmeas.errors import InputError
 
+# the comment-line key by which a file states its kind (``# chaosmeas-kind: map``) and the
+# kinds a record can be: one definition, beside the writer that writes the line
+from chaosmeas.io.write import KIND_KEY, KINDS
+
 __all__ = [
     "KINDS",
     "KIND_KEY",
@@ -48,9 +52,6 @@ __all__ = [
     "repeating_period",
 ]
 
-KINDS = ("flow", "map")
-# the comment-line key by which a file states its kind: ``# chaosmeas-kind: map``
-KIND_KEY = "chaosmeas-kind"
 # lag-one autocorrelation below which a record has no smooth autocorrelation (module
 # docstring: measured maps <= 0.2, flows as recorded >= 0.9)
 MAP_ACF = 0.5
