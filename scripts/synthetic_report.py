@@ -139,6 +139,9 @@ def confusion(rows, verdicts) -> list[str]:
     return lines
 
 
+SECTIONS_HEADING = "## The `sections` part"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--data", default="data_synthetic")
@@ -220,8 +223,13 @@ def main() -> None:
         label, d2, seconds = verdicts[r["file"]]
         d2_text = "n/a" if d2 is None else f"{d2:.2f}"
         out.append(f"| {r['file']} | {r['label']} | {label} | {d2_text} | {seconds:.1f} |")
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text("\n".join(out) + "\n", encoding="utf-8")
+    page = Path(args.out)
+    page.parent.mkdir(parents=True, exist_ok=True)
+    # the sections part (from its heading on) is measured and written separately
+    # (chaosmeas.datasets.sections); a regenerated page keeps it
+    old = page.read_text(encoding="utf-8") if page.exists() else ""
+    tail = old[old.find(SECTIONS_HEADING) :] if SECTIONS_HEADING in old else ""
+    page.write_text("\n".join(out) + "\n" + ("\n" + tail if tail else ""), encoding="utf-8")
     print(f"wrote {args.out}: {right}/{len(rows)} verdicts match the labels")
 
 
