@@ -1,8 +1,10 @@
-"""``chaosmeas analyse-file FILE``: from a vibrometer export to a verdict with its evidence.
+"""``chaosmeas analyse-file FILE``: from a lab file to a verdict with its evidence.
 
-A thin shell: :func:`chaosmeas.io.read_series` -> :func:`chaosmeas.analysis.analyse` ->
-:mod:`chaosmeas.analysis.report`. Exit codes: 0 analysed, 2 unusable input (one line on stderr,
-raised as InputError and printed by :mod:`chaosmeas.cli`), 1 internal error.
+A thin shell over :func:`chaosmeas.analysis.recording.analyse_file` (read -> analyse, per
+signal) and :mod:`chaosmeas.analysis.report`; this module parses and prints only, and
+imports nothing heavy until a file is analysed. Exit codes: 0 analysed, 2 unusable input
+(one line on stderr, raised as InputError and printed by :mod:`chaosmeas.cli`), 1
+internal error.
 """
 
 from __future__ import annotations
@@ -19,15 +21,32 @@ from chaosmeas.presets import ANALYSIS_PRESETS, PRESET_NAMES, help_text
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "analyse-file",
-        help="regular, chaotic or noise? analyse a measured CSV or WAV file",
+        help="regular, chaotic or noise? analyse a measured recording (CSV, WAV, TDMS, ...)",
         description="Estimate the correlation dimension of a measured signal and decide "
-        "whether it is regular, chaotic or noise (Popp & Stelter 1990, section 5).",
+        "whether it is regular, chaotic or noise (Popp & Stelter 1990, section 5). Reads "
+        "CSV/text (also UTF-16 and gzip/bz2/xz/zip), WAV, and with chaosmeas[formats] "
+        "FLAC/OGG, TDMS, UFF58, MATLAB and HDF5; the format is told by the content.",
     )
-    parser.add_argument("file", metavar="FILE", help="CSV/text export or WAV recording")
+    parser.add_argument("file", metavar="FILE", help="the recording")
     source = parser.add_argument_group("reading the file")
-    source.add_argument("--column", help="CSV signal column: NAME or 0-based INDEX")
-    source.add_argument("--channel", help="WAV channel: 0-based INDEX, or left/right")
+    source.add_argument(
+        "--column",
+        action="append",
+        help="signal column (CSV), variable (MAT) or dataset path (HDF5): NAME or 0-based "
+        "INDEX; repeat it for several, or 'all' for every signal, one result each",
+    )
+    source.add_argument(
+        "--channel",
+        action="append",
+        help="channel (WAV/FLAC: 0-based INDEX or left/right; TDMS: GROUP/CHANNEL or a "
+        "channel name; UFF58: record INDEX or name); repeatable, or 'all'",
+    )
     source.add_argument("--rate", type=_positive_float, help="sampling rate in Hz")
+    source.add_argument(
+        "--rate-variable",
+        metavar="NAME",
+        help="MAT variable or HDF5 attribute holding the rate (Hz) or the step dt (s)",
+    )
     source.add_argument(
         "--fill", choices=("interpolate", "drop"), help="accept NaN/Inf samples this way"
     )
@@ -35,6 +54,11 @@ def register(subparsers) -> None:
         "--resample",
         action="store_true",
         help="interpolate an irregular time column onto a uniform grid",
+    )
+    source.add_argument(
+        "--despike",
+        action="store_true",
+        help="replace isolated spikes and dropouts by linear interpolation",
     )
     source.add_argument("--detrend", action="store_true", help="remove a least-squares line")
     source.add_argument(
@@ -56,7 +80,12 @@ def register(subparsers) -> None:
         "--max-samples wins over a preset's sample cap): " + help_text(ANALYSIS_PRESETS),
     )
     output = parser.add_argument_group("output")
-    output.add_argument("--out", metavar="DIR", help="write summary.json, PNGs and report.html")
+    output.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write summary.json, PNGs and report.html (one sub-folder per signal when "
+        "several are analysed)",
+    )
     output.add_argument("--json", metavar="PATH", help="write the machine-readable result")
     output.add_argument("--no-plots", action="store_true", help="no PNGs in --out")
     output.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
@@ -80,49 +109,99 @@ def run(args: argparse.Namespace) -> int:
         return 1
 
 
-def _run(args: argparse.Namespace) -> int:
-    from chaosmeas.io import DEFAULT_MAX_SAMPLES, read_series
-
-    series = read_series(
-        args.file,
-        column=args.column,
-        channel=args.channel,
-        rate=args.rate,
-        fill=args.fill,
-        resample=args.resample,
-        detrend=args.detrend,
-        max_samples=args.max_samples or _preset_max_samples(args) or DEFAULT_MAX_SAMPLES,
-    )
-    # imported after the file is read: bad input is refused before numba/matplotlib load
+def analysis_config(args: argparse.Namespace):
+    """The :class:`~chaosmeas.analysis.pipeline.AnalysisConfig` the options ask for
+    (without the preset, which :func:`analyse_file` applies)."""
     from chaosmeas.analysis import pipeline
-    from chaosmeas.analysis.report import format_summary, summary_dict, write_json, write_report
 
-    config = pipeline.AnalysisConfig(
+    return pipeline.AnalysisConfig(
         max_dim=args.max_dim,
         delay=args.delay,
         theiler=args.theiler,
         norm=args.norm,
         seed=args.seed,
     )
-    if args.preset is not None:
-        from chaosmeas.presets import analysis_config
 
-        config = analysis_config(args.preset, config)
+
+def _run(args: argparse.Namespace) -> int:
+    # imported here: `chaosmeas --help` loads no numpy, pandas or numba
+    from chaosmeas.analysis.recording import ReadOptions, analyse_file, signal_folders
+
+    options = ReadOptions(
+        rate=args.rate,
+        fill=args.fill,
+        resample=args.resample,
+        detrend=args.detrend,
+        despike=args.despike,
+        rate_variable=args.rate_variable,
+        max_samples=args.max_samples,
+    )
     with _ProgressBar(enabled=not args.quiet and sys.stderr.isatty()) as progress:
-        analysis = pipeline.analyse(series.values, series.sampling_rate, config, progress=progress)
+        recording = analyse_file(
+            args.file,
+            columns=args.column,
+            channel=args.channel,
+            options=options,
+            config=analysis_config(args),
+            preset=args.preset,
+            progress=progress,
+        )
+    from chaosmeas.analysis.report import format_summary, summary_dict, write_json, write_report
+
+    done = [r for r in recording.results if r.analysis is not None]
+    if len(recording.results) == 1:
+        result = done[0]
+        if args.out:
+            write_report(result.analysis, result.series, args.out, plots=not args.no_plots)
+        if args.json:  # the contract of summary.json, unchanged for one signal
+            write_json(summary_dict(result.analysis, result.series), args.json)
+        if not args.quiet:
+            print(format_summary(result.analysis, result.series))
+        return 0
+    if not done:
+        raise InputError(
+            "no signal of the file could be analysed: "
+            + "; ".join(f"{r.signal}: {r.error}" for r in recording.results)
+        )
+    folders = signal_folders([r.signal for r in recording.results])
     if args.out:
-        write_report(analysis, series, args.out, plots=not args.no_plots)
+        for result, folder in zip(recording.results, folders):
+            if result.analysis is not None:
+                write_report(
+                    result.analysis, result.series, os.path.join(args.out, folder),
+                    plots=not args.no_plots,
+                )  # fmt: skip
     if args.json:
-        write_json(summary_dict(analysis, series), args.json)
+        write_json(
+            {
+                "path": recording.path,
+                "signals": list(recording.signals),
+                "results": [r.summary() for r in recording.results],
+            },
+            args.json,
+        )
     if not args.quiet:
-        print(format_summary(analysis, series))
+        for result in recording.results:
+            print(f"== {result.signal} ==")
+            if result.analysis is None:
+                print(f"  not analysed: {result.error}")
+            else:
+                print(format_summary(result.analysis, result.series))
+        print(_table(recording))
     return 0
 
 
-def _preset_max_samples(args: argparse.Namespace) -> int | None:
-    if args.preset is None:
-        return None
-    return ANALYSIS_PRESETS[args.preset].max_samples
+def _table(recording) -> str:
+    """One line per signal: the batch table of one file."""
+    lines = [f"{'signal':<24} {'verdict':<13} {'D2':>14}"]
+    for result in recording.results:
+        if result.analysis is None:
+            lines.append(f"{result.signal[:24]:<24} {'(error)':<13} {'':>14}")
+            continue
+        d = result.analysis.dimension
+        d2 = "-" if d.value is None else f"{d.value:.3g} +- {d.uncertainty or 0:.2g}"
+        lines.append(f"{result.signal[:24]:<24} {result.analysis.verdict.label:<13} {d2:>14}")
+    return "\n".join(lines)
 
 
 class _ProgressBar:

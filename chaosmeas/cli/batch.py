@@ -2,11 +2,13 @@
 
     chaosmeas analyse-batch PATHS... [--scheduler local|ADDRESS] [--out results.parquet]
                             [--reports DIR] [--preset fast|default|accurate] [--max-dim M]
-                            [--column NAME] [--rate HZ]
+                            [--column NAME|all] [--rate HZ] [--despike]
 
 A thin shell over :mod:`chaosmeas.scale.batch`: one row per file with the JSON contract of
 ``analyse-file`` flattened; a file that fails is a row with its error, never an aborted
-batch. PATHS may be files or folders (folders contribute their *.csv, *.txt and *.wav).
+batch; ``--column all`` gives one row per signal of each file. PATHS may be files or
+folders (folders contribute their recordings: text, WAV, FLAC/OGG, TDMS, UFF, MAT, HDF5,
+compressed text).
 Exit code 0 when the table was written, even if some files failed (their rows say why).
 """
 
@@ -16,7 +18,10 @@ from pathlib import Path
 
 from chaosmeas.errors import InputError
 
-_SUFFIXES = (".csv", ".txt", ".dat", ".wav")
+_SUFFIXES = (
+    ".csv", ".txt", ".dat", ".tsv", ".wav", ".flac", ".ogg", ".tdms", ".uff", ".unv",
+    ".mat", ".h5", ".hdf5", ".gz", ".bz2", ".xz", ".zip",
+)  # fmt: skip
 
 
 def register(subparsers) -> None:
@@ -39,8 +44,16 @@ def register(subparsers) -> None:
     cmd.add_argument("--reports", metavar="DIR", help="also write one report folder per file")
     cmd.add_argument("--preset", choices=PRESET_NAMES, help="accuracy/time preset (analyse-file)")
     cmd.add_argument("--max-dim", type=int, default=10, help="largest m (default 10)")
-    cmd.add_argument("--column", help="CSV signal column in every file: NAME or INDEX")
+    cmd.add_argument(
+        "--column",
+        help="signal in every file: NAME or INDEX, or 'all' for one row per signal",
+    )
     cmd.add_argument("--rate", type=float, help="sampling rate in Hz for files without one")
+    cmd.add_argument(
+        "--despike",
+        action="store_true",
+        help="replace isolated spikes and dropouts by linear interpolation",
+    )
     cmd.add_argument("--seed", type=int, default=0, help="seed of the surrogates (default 0)")
     cmd.add_argument("--no-progress", action="store_true", help="no progress bar")
     cmd.set_defaults(func=run_batch)
@@ -72,6 +85,7 @@ def run_batch(args) -> int:
         max_dim=args.max_dim,
         column=args.column,
         rate=args.rate,
+        despike=args.despike,
         seed=args.seed,
     )
     if args.workers is not None and args.workers < 1:
@@ -86,7 +100,7 @@ def run_batch(args) -> int:
     verdicts = table.loc[~failed, "verdict"].value_counts()
     found = ", ".join(f"{verdicts[k]} {k}" for k in sorted(verdicts.index)) or "none"
     print(
-        f"Analysed {len(table)} files: {found}; {int(failed.sum())} failed "
+        f"Analysed {len(paths)} files ({len(table)} rows): {found}; {int(failed.sum())} failed "
         f"(their rows carry the error). Table written to {args.out}."
     )
     for _, row in table[failed].head(10).iterrows():

@@ -33,6 +33,8 @@ MAGIC_BYTES = 1024
 #: Formats read as text, and their pandas ``compression``.
 COMPRESSION = {"text": None, "gzip": "gzip", "bz2": "bz2", "xz": "xz", "zip": "zip"}
 TEXT_KINDS = frozenset(COMPRESSION)
+#: Formats whose signals are picked with ``--channel`` (the others: ``--column``).
+CHANNEL_KINDS = frozenset({"wav", "flac", "ogg", "tdms", "uff58"})
 
 _HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
 # UFF: a "    -1" delimiter line, then the dataset number (58, or 58b for binary)

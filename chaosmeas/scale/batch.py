@@ -1,9 +1,10 @@
 """Batch analysis of a measurement campaign on Dask: one row per recording (issue 9).
 
 Each file is one Dask task running exactly what ``chaosmeas analyse-file`` runs
-(:func:`chaosmeas.io.read_series` -> :func:`chaosmeas.analysis.analyse` ->
-:func:`chaosmeas.analysis.report.summary_dict`, section 5 and figure 15 of Popp & Stelter 1990) and
-returning the JSON contract flattened into one table row (:data:`COLUMNS`). A file that
+(:func:`chaosmeas.analysis.recording.analyse_file`, then
+:func:`chaosmeas.analysis.report.summary_dict`; section 5 and figure 15 of Popp & Stelter
+1990) and returning the JSON contract flattened into one table row per analysed signal
+(:data:`COLUMNS`; ``--column all`` gives a row for every signal of the file). A file that
 cannot be read or analysed (an InputError: too short, not a recording) or that trips a bug
 becomes a row with ``error`` and ``error_type`` set and the analysis fields null; a worker
 that dies on a file (killed, out of memory) is rerun by Dask and, past its retries, also
@@ -31,6 +32,7 @@ __all__ = ["COLUMNS", "BatchSettings", "analyse_batch", "analyse_one", "flatten_
 # (column, pyarrow type name): the flattened JSON contract, then provenance and errors
 COLUMNS: tuple[tuple[str, str], ...] = (
     ("path", "string"),
+    ("signal", "string"),
     ("verdict", "string"),
     ("d2", "float64"),
     ("d2_uncertainty", "float64"),
@@ -68,8 +70,9 @@ class BatchSettings:
 
     preset: str | None = None
     max_dim: int = 10
-    column: str | None = None
+    column: str | None = None  # a name, an index, or "all" (one row per signal)
     rate: float | None = None
+    despike: bool = False
     seed: int = 0
     plots: bool = True  # PNG panels in the --reports folders
 
@@ -124,37 +127,48 @@ def _empty_row(path: str) -> dict:
     return {name: None for name, _ in COLUMNS} | {"path": path}
 
 
-def analyse_one(path: str, settings: BatchSettings, report_dir: str | None = None) -> dict:
-    """Read and analyse one file; never raises (a failure is the row's ``error``)."""
+def analyse_one(path: str, settings: BatchSettings, report_dir: str | None = None) -> list[dict]:
+    """Read and analyse one file: one row per analysed signal (one for most files);
+    never raises (a failure is the row's ``error``)."""
     start = time.perf_counter()
-    row = _empty_row(str(path))
+    rows: list[dict] = []
     try:
         from chaosmeas.analysis import pipeline
-        from chaosmeas.analysis.report import summary_dict, write_report
-        from chaosmeas.io import DEFAULT_MAX_SAMPLES, read_series
-        from chaosmeas.presets import ANALYSIS_PRESETS, analysis_config
+        from chaosmeas.analysis.recording import ReadOptions, analyse_file, signal_folders
+        from chaosmeas.analysis.report import write_report
 
-        preset = ANALYSIS_PRESETS[settings.preset] if settings.preset else None
-        series = read_series(
+        recording = analyse_file(
             path,
-            column=settings.column,
-            rate=settings.rate,
-            max_samples=(preset.max_samples if preset else None) or DEFAULT_MAX_SAMPLES,
+            columns=settings.column,
+            options=ReadOptions(rate=settings.rate, despike=settings.despike),
+            config=pipeline.AnalysisConfig(max_dim=settings.max_dim, seed=settings.seed),
+            preset=settings.preset,
         )
-        config = pipeline.AnalysisConfig(max_dim=settings.max_dim, seed=settings.seed)
-        if settings.preset:
-            config = analysis_config(settings.preset, config)
-        analysis = pipeline.analyse(series.values, series.sampling_rate, config)
-        row.update(flatten_summary(summary_dict(analysis, series)))
-        if report_dir is not None:
-            row["report"] = str(write_report(analysis, series, report_dir, plots=settings.plots))
+        several = len(recording.results) > 1
+        folders = signal_folders([r.signal for r in recording.results])
+        for result, name in zip(recording.results, folders):
+            row = _empty_row(str(path)) | {"signal": result.signal}
+            if result.analysis is None:
+                row.update(error=result.error, error_type="InputError")
+            else:
+                row.update(flatten_summary(result.summary()))
+                if report_dir is not None:
+                    folder = Path(report_dir) / name if several else Path(report_dir)
+                    row["report"] = str(
+                        write_report(result.analysis, result.series, folder, plots=settings.plots)
+                    )
+            rows.append(row)
     except Exception as exc:  # the contract: every file gets a row
+        row = _empty_row(str(path))
         row["error"] = " ".join(str(exc).split()) or repr(exc)
         row["error_type"] = type(exc).__name__
         if os.environ.get("CHAOSMEAS_DEBUG"):
             row["error"] += "\n" + traceback.format_exc()
-    row["seconds"] = time.perf_counter() - start
-    return row
+        rows = [row]
+    seconds = (time.perf_counter() - start) / len(rows)
+    for row in rows:
+        row["seconds"] = seconds
+    return rows
 
 
 def report_folders(paths: list[str], reports: str | os.PathLike) -> list[str]:
@@ -197,8 +211,9 @@ def analyse_batch(
     reports: str | os.PathLike | None = None,
     progress: bool = True,
 ):
-    """Analyse every file on the Dask ``client``; a DataFrame with one row per path, in
-    the order given. ``out`` (Parquet) is written atomically when all rows are in."""
+    """Analyse every file on the Dask ``client``; a DataFrame with one row per path (per
+    signal with ``column="all"``), in the order given. ``out`` (Parquet) is written
+    atomically when all rows are in."""
     from distributed import wait
 
     settings = settings or BatchSettings()
@@ -219,7 +234,7 @@ def analyse_batch(
     rows = []
     for path, future in zip(paths, futures):
         try:
-            rows.append(future.result())
+            rows.extend(future.result())
         except Exception as exc:  # a worker that died on this file
             row = _empty_row(path)
             row["error"] = f"the worker running this file died ({exc}); try it alone"
@@ -234,15 +249,9 @@ def analyse_batch(
 def _write_table(path: Path, table) -> None:
     import pyarrow.parquet as pq
 
+    from chaosmeas._files import atomic_open
+
     if path.is_dir():
         raise InputError(f"--out {path} is a folder; give a file name such as results.parquet")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot write --out {path}: {exc.strerror or exc}") from None
-    temporary = path.parent / f".{path.name}.{uuid.uuid4().hex}.tmp"
-    try:
-        pq.write_table(table, temporary)
-        os.replace(temporary, path)
-    finally:
-        temporary.unlink(missing_ok=True)
+    with atomic_open(path, "wb", what="--out") as stream:
+        pq.write_table(table, stream)
