@@ -354,6 +354,9 @@ def _read_csv_raw(
     }
     if time_index in stamps:
         metadata["start_time"] = stamps[time_index][1]
+    kind = layout.entries.get("chaosmeas-kind")
+    if kind is not None:  # written by the simulator: "map" for section (map) records
+        metadata["kind"] = kind.strip().lower()
     return RawSignal(
         values=values,
         time=time,
@@ -402,21 +405,31 @@ def _numeric_columns(table, names: list[str], first_line: int) -> tuple[dict, di
 
 
 def _timestamps(cells) -> tuple[np.ndarray, str] | None:
-    """A column of ISO 8601 date-times as seconds since its first stamp (NaN where a
-    cell is missing), and the first stamp as written; None for any other text."""
+    """A column of date-times as seconds since its first stamp (NaN where a cell is
+    missing), and the first stamp as written; None for any other text. ISO 8601 stamps
+    are parsed exactly; other forms pandas parses (``01.03.2024 12:00:00.5``: day first
+    with dots, ``3/1/2024 12:00 PM``: month first with slashes) through its mixed
+    format parser."""
     import pandas as pd
 
     present = cells.dropna()
-    if present.empty or not all(sniff.is_timestamp(str(c)) for c in present.iloc[:200]):
+    if present.empty:
+        return None
+    head = [str(c) for c in present.iloc[:200]]
+    if all(sniff.is_timestamp(c) for c in head):
+        options = {"format": "ISO8601"}
+    elif all(sniff.is_datetime(c) for c in head):
+        options = {"format": "mixed", "dayfirst": "." in head[0].split()[0]}
+    else:
         return None
     try:
         with _warnings.catch_warnings():
             _warnings.simplefilter("ignore")
             parsed = pd.to_datetime(
                 cells.astype("string").str.replace(",", ".", regex=False),
-                format="ISO8601",
                 utc=True,
                 errors="coerce",
+                **options,
             )
     except (ValueError, TypeError, OverflowError):
         return None

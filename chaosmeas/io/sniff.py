@@ -67,9 +67,21 @@ _GROUPED = {
 }
 
 
+# other date-times pandas parses: "01.03.2024 12:00:00.125" (day first with dots),
+# "3/1/2024 12:00:00 PM" (month first with slashes, as pandas reads them)
+_DATETIME = re.compile(
+    r"^\d{1,4}[./-]\d{1,2}[./-]\d{1,4}[ T]\d{1,2}:\d{2}(?::\d{2}(?:[.,]\d+)?)?(?:\s?[AaPp][Mm])?$"
+)
+
+
 def is_timestamp(token: str) -> bool:
     """True for an ISO 8601 date-time cell such as ``2024-03-01T12:00:00.125Z``."""
     return bool(_TIMESTAMP.match(token.strip().strip("'\"")))
+
+
+def is_datetime(token: str) -> bool:
+    """True for a date-time cell in another common form (``01.03.2024 12:00:00.5``)."""
+    return bool(_DATETIME.match(token.strip().strip("'\"")))
 
 
 @dataclass(frozen=True)
@@ -238,7 +250,9 @@ def strip_comment(line: str) -> str | None:
     return None
 
 
-def choose_dialect(rows: list[str]) -> tuple[Dialect, tuple[int, tuple[bool, ...]]] | None:
+def choose_dialect(
+    rows: list[str], dialects: tuple[Dialect, ...] = DIALECTS
+) -> tuple[Dialect, tuple[int, tuple[bool, ...]]] | None:
     """The dialect that turns the last rows of the head into the most cells, with the
     modal (field count, cell mask) signature of those rows.
 
@@ -246,7 +260,7 @@ def choose_dialect(rows: list[str]) -> tuple[Dialect, tuple[int, tuple[bool, ...
     """
     tail = rows[len(rows) // 2 :] if len(rows) > 3 else rows
     best = None
-    for rank, dialect in enumerate(DIALECTS):
+    for rank, dialect in enumerate(dialects):
         signatures: dict[tuple[int, tuple[bool, ...]], int] = {}
         for line in tail:
             mask = tuple(dialect.is_cell(tok) for tok in dialect.split(line))
@@ -409,7 +423,32 @@ class TextLayout:
 def sniff_layout(lines: list[str], name: str) -> TextLayout:
     """The layout of a text export from its first lines (decoded, split by
     :func:`split_lines`); ``name`` names the file in the InputError of a text that holds
-    no table."""
+    no table.
+
+    A header line settles what the rows leave open: under ``z`` the rows ``1,337`` are
+    one column with a decimal comma, not two integer columns (the header has one name);
+    when the header's count of names disagrees with the chosen dialect's fields, a
+    dialect under which they agree is taken if one explains the rows.
+    """
+    layout = _sniff_layout(lines, name, DIALECTS)
+    if layout.names is None or layout.first_line == 0:
+        return layout
+    header = lines[layout.first_line - 1]
+    if len(layout.dialect.split_header(header)) == layout.n_fields:
+        return layout
+    agreeing = tuple(d for d in DIALECTS if d != layout.dialect and len(d.split_header(header)) > 0)
+    for dialect in agreeing:
+        try:
+            other = _sniff_layout(lines, name, (dialect,))
+        except InputError:
+            continue
+        if other.names is not None and len(dialect.split_header(header)) == other.n_fields:
+            if other.first_line == layout.first_line:
+                return other
+    return layout
+
+
+def _sniff_layout(lines: list[str], name: str, dialects: tuple[Dialect, ...]) -> TextLayout:
     # (physical line index, text) of lines that may be metadata, header or data
     candidates: list[tuple[int, str]] = []
     comments: list[str] = []
@@ -426,7 +465,7 @@ def sniff_layout(lines: list[str], name: str) -> TextLayout:
             f"{name} holds no data rows (only {'comments' if comments else 'blank lines'}); "
             "export the measurement with its data"
         )
-    choice = choose_dialect([line for _, line in candidates])
+    choice = choose_dialect([line for _, line in candidates], dialects)
     if choice is None and len(candidates) == 1:
         raise InputError(
             f"{name} holds only a header ({candidates[0][1].strip()[:40]!r}) and no data "
