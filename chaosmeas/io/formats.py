@@ -83,6 +83,7 @@ def text_head(path: Path, compression: str, n_bytes: int) -> bytes:
     import gzip
     import lzma
     import zipfile
+    import zlib
 
     try:
         if compression == "zip":
@@ -101,7 +102,7 @@ def text_head(path: Path, compression: str, n_bytes: int) -> bytes:
             return stream.read(n_bytes)
     except InputError:
         raise
-    except (OSError, EOFError, ValueError, zipfile.BadZipFile, lzma.LZMAError) as exc:
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile, lzma.LZMAError, zlib.error) as exc:
         detail = " ".join(str(exc).split()) or type(exc).__name__
         raise InputError(
             f"{path.name} is a {compression} file that cannot be decompressed ({detail}); "
@@ -305,10 +306,14 @@ def _read_tdms(path: Path, signal, rate_variable, max_samples: int, kind: str) -
         def emit(self, record):  # npTDMS reports damaged segments by logging
             caught.append(" ".join(record.getMessage().split()))
 
-    logger = logging.getLogger("nptdms")
-    handler, propagate = _Keep(level=logging.WARNING), logger.propagate
-    logger.addHandler(handler)
-    logger.propagate = False
+    # npTDMS gives each of its module loggers a console handler: swap them for ours
+    names = [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "nptdms"]
+    loggers = [logging.getLogger(n) for n in ["nptdms", *names]]
+    saved = [(lg, lg.handlers[:], lg.propagate) for lg in loggers]
+    keep = _Keep(level=logging.WARNING)
+    for lg in loggers:
+        lg.handlers = [keep]
+        lg.propagate = False
     try:
         with nptdms.TdmsFile.open(path) as tdms:
             found = [
@@ -340,8 +345,9 @@ def _read_tdms(path: Path, signal, rate_variable, max_samples: int, kind: str) -
     except Exception as exc:  # npTDMS raises ValueError, KeyError, struct.error ...
         raise _failed(path, kind, exc) from exc
     finally:
-        logger.removeHandler(handler)
-        logger.propagate = propagate
+        for lg, handlers, propagate in saved:
+            lg.handlers = handlers
+            lg.propagate = propagate
     truncated = tdms_size(path)
     if truncated is not None:
         warnings.append(

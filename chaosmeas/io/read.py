@@ -20,9 +20,12 @@ in messages are 1-based lines of the file as an editor shows them.
 
 from __future__ import annotations
 
+import lzma
 import os
 import re
 import warnings as _warnings
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -259,9 +262,18 @@ def _read_csv_raw(
             )
     except pd.errors.EmptyDataError as exc:
         raise InputError(f"{path.name} holds no data rows after its header") from exc
-    except OSError as exc:
-        raise InputError(f"cannot read {path}: {exc.strerror or exc}; check the file") from exc
-    except (pd.errors.ParserError, ValueError, UnicodeError, OverflowError, EOFError) as exc:
+    except (zlib.error, lzma.LZMAError, zipfile.BadZipFile, EOFError, OSError) as exc:
+        if compression is None and isinstance(exc, OSError) and exc.strerror:
+            raise InputError(f"cannot read {path}: {exc.strerror}; check the file") from exc
+        if compression is None and not isinstance(exc, EOFError):
+            raise InputError(f"cannot read {path}: {exc}; check the file") from exc
+        detail = " ".join(str(exc).split()) or type(exc).__name__
+        raise InputError(
+            f"{path.name} is a {compression or 'text'} file that cannot be decompressed or "
+            f"read to its end ({detail}); the archive is damaged or cut short: compress "
+            "the export again"
+        ) from exc
+    except (pd.errors.ParserError, ValueError, UnicodeError, OverflowError) as exc:
         detail = " ".join(str(exc).split()).removeprefix("Error tokenizing data. C error: ")
         raise InputError(
             f"{path.name} cannot be parsed as {dialect.label} text ({detail}); "

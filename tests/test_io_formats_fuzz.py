@@ -1,0 +1,129 @@
+"""Property (issue 17, the fuzz harness extended to the lab formats): a TDMS, UFF58,
+MATLAB, HDF5, FLAC or compressed-CSV file with bytes overwritten or cut short is read as a
+sound Series or refused with a one-line InputError; no other exception, and no raw
+warning (npTDMS logs, pyuff prints, libsndfile errors) escapes."""
+
+from __future__ import annotations
+
+import gzip
+import io
+import logging
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from test_io_properties import check_reader
+
+SETTINGS = settings(
+    max_examples=60,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+N = 300
+
+
+def _values() -> np.ndarray:
+    k = np.arange(N)
+    return np.sin(0.2 * k) + 0.3 * np.cos(0.031 * k)
+
+
+def _tdms() -> bytes:
+    nptdms = pytest.importorskip("nptdms")
+    buffer = io.BytesIO()
+    with nptdms.TdmsWriter(buffer) as writer:
+        for part in np.array_split(_values(), 2):
+            properties = {"wf_increment": 0.001, "unit_string": "um"}
+            writer.write_segment([nptdms.ChannelObject("g", "disp", part, properties=properties)])
+    return buffer.getvalue()
+
+
+def _uff(tmp_path_factory) -> bytes:
+    pyuff = pytest.importorskip("pyuff")
+    path = tmp_path_factory.mktemp("uff") / "x.uff"
+    record = pyuff.prepare_58(
+        binary=0, id1="vib", func_type=1, rsp_node=1, rsp_dir=1, ref_node=1, ref_dir=1,
+        ord_data_type=4, num_pts=N, abscissa_spacing=1, abscissa_min=0.0,
+        abscissa_inc=0.001, abscissa_spec_data_type=17, ordinate_spec_data_type=1,
+        orddenom_spec_data_type=0, z_axis_spec_data_type=0, abscissa_axis_units_lab="s",
+        ordinate_axis_units_lab="um", orddenom_axis_units_lab="", z_axis_axis_units_lab="",
+        data=_values(), x=np.arange(N) * 0.001,
+    )  # fmt: skip
+    pyuff.UFF(str(path)).write_sets([record], mode="overwrite")
+    return path.read_bytes()
+
+
+def _mat() -> bytes:
+    from scipy.io import savemat
+
+    buffer = io.BytesIO()
+    savemat(buffer, {"z": _values(), "fs": 1000.0})
+    return buffer.getvalue()
+
+
+def _hdf5() -> bytes:
+    h5py = pytest.importorskip("h5py")
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w") as handle:
+        handle.create_dataset("run/z", data=_values()).attrs["sampling_rate"] = 1000.0
+    return buffer.getvalue()
+
+
+def _flac() -> bytes:
+    soundfile = pytest.importorskip("soundfile")
+    buffer = io.BytesIO()
+    soundfile.write(buffer, _values() / 2, 1000, format="FLAC", subtype="PCM_16")
+    return buffer.getvalue()
+
+
+def _gzip_csv() -> bytes:
+    text = "t,z\n" + "".join(f"{k / 1000},{v!r}\n" for k, v in enumerate(_values().tolist()))
+    return gzip.compress(text.encode())
+
+
+@pytest.fixture(scope="module")
+def seeds(tmp_path_factory):
+    return {
+        "tdms": _tdms(),
+        "uff": _uff(tmp_path_factory),
+        "mat": _mat(),
+        "h5": _hdf5(),
+        "flac": _flac(),
+        "csv.gz": _gzip_csv(),
+    }
+
+
+def test_the_seeds_are_read(tmp_path, seeds):
+    for suffix, data in seeds.items():
+        path = tmp_path / f"seed.{suffix}"
+        path.write_bytes(data)
+        series = check_reader(path)
+        assert series is not None and len(series) == N, suffix
+        assert series.sampling_rate == pytest.approx(1000.0), suffix
+
+
+@SETTINGS
+@given(
+    suffix=st.sampled_from(["tdms", "uff", "mat", "h5", "flac", "csv.gz"]),
+    edits=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255)), max_size=4),
+    cut=st.one_of(st.none(), st.floats(0, 1)),
+)
+def test_damaged_lab_files_return_series_or_input_error(
+    tmp_path, seeds, suffix, edits, cut, caplog, capfd
+):
+    data = bytearray(seeds[suffix])
+    for where, byte in edits:
+        data[min(len(data) - 1, int(where * len(data)))] = byte
+    if cut is not None:
+        data = data[: int(cut * len(data))]
+    path = tmp_path / f"damaged.{suffix}"
+    path.write_bytes(bytes(data))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a raw warning is a finding
+        caplog.clear()
+        with caplog.at_level(logging.WARNING):
+            check_reader(path)
+        assert not caplog.records, [r.getMessage() for r in caplog.records]
+    out, err = capfd.readouterr()
+    assert out == "" and err == "", (out, err)
