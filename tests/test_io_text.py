@@ -200,3 +200,12 @@ def test_dropout_1e300_is_exit_2_without_despike_and_analysed_with_it(tmp_path, 
     summary = json.loads(out.read_text())
     assert summary["verdict"] == "regular"
     assert any("--despike replaced 1" in w for w in summary["warnings"])
+
+
+def test_a_text_column_beside_the_signal_is_named_not_dropped_silently(tmp_path):
+    path = tmp_path / "status.csv"
+    path.write_text("t,status,z\n" + "".join(
+        f"{k / 100},ok,{float(v)!r}\n" for k, v in enumerate(signal(1, 0))))  # fmt: skip
+    series = read_series(path)
+    np.testing.assert_array_equal(series.values, signal(1, 0))
+    assert any("'status' ('ok' at line 2)" in w for w in series.warnings)

@@ -341,6 +341,15 @@ def _read_csv_raw(
             f"column {time_index} ('{read_names[time_index]}') was taken as time in seconds "
             "because it increases strictly; name the time column 't' or 'time' to be sure"
         )
+    skipped = [i for i in text_columns if i != signal_index]
+    if skipped:
+        listing = ", ".join(
+            f"'{read_names[i]}' ({text_columns[i][1]!r} at line {text_columns[i][0]})"
+            for i in skipped[:5]
+        )
+        warnings.append(
+            f"{len(skipped)} column(s) hold text, not numbers, and were not read: {listing}"
+        )
     if len(signals) > 1 and column is None:
         warnings.append(
             sniff.several_signals_warning([read_names[i] for i in signals], name, choice)
