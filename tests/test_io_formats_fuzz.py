@@ -9,10 +9,11 @@ import gzip
 import io
 import logging
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from test_io_properties import check_reader
 
@@ -30,7 +31,8 @@ def _values() -> np.ndarray:
 
 
 def _tdms() -> bytes:
-    nptdms = pytest.importorskip("nptdms")
+    import nptdms
+
     buffer = io.BytesIO()
     with nptdms.TdmsWriter(buffer) as writer:
         for part in np.array_split(_values(), 2):
@@ -39,9 +41,10 @@ def _tdms() -> bytes:
     return buffer.getvalue()
 
 
-def _uff(tmp_path_factory) -> bytes:
-    pyuff = pytest.importorskip("pyuff")
-    path = tmp_path_factory.mktemp("uff") / "x.uff"
+def _uff(folder: Path) -> bytes:
+    import pyuff
+
+    path = folder / "x.uff"
     record = pyuff.prepare_58(
         binary=0, id1="vib", func_type=1, rsp_node=1, rsp_dir=1, ref_node=1, ref_dir=1,
         ord_data_type=4, num_pts=N, abscissa_spacing=1, abscissa_min=0.0,
@@ -63,7 +66,8 @@ def _mat() -> bytes:
 
 
 def _hdf5() -> bytes:
-    h5py = pytest.importorskip("h5py")
+    import h5py
+
     buffer = io.BytesIO()
     with h5py.File(buffer, "w") as handle:
         handle.create_dataset("run/z", data=_values()).attrs["sampling_rate"] = 1000.0
@@ -71,7 +75,8 @@ def _hdf5() -> bytes:
 
 
 def _flac() -> bytes:
-    soundfile = pytest.importorskip("soundfile")
+    import soundfile
+
     buffer = io.BytesIO()
     soundfile.write(buffer, _values() / 2, 1000, format="FLAC", subtype="PCM_16")
     return buffer.getvalue()
@@ -79,19 +84,50 @@ def _flac() -> bytes:
 
 def _gzip_csv() -> bytes:
     text = "t,z\n" + "".join(f"{k / 1000},{v!r}\n" for k, v in enumerate(_values().tolist()))
-    return gzip.compress(text.encode())
+    return gzip.compress(text.encode(), mtime=0)
+
+
+def lab_seeds(folder: Path) -> dict[str, bytes]:
+    """A small valid file of each lab format whose library is installed, by suffix
+    (shared with ``tests/fuzz/fuzz_readers.py``)."""
+    builders = {
+        "tdms": _tdms,
+        "uff": lambda: _uff(folder),
+        "mat": _mat,
+        "h5": _hdf5,
+        "flac": _flac,
+        "csv.gz": _gzip_csv,
+    }
+    seeds = {}
+    for suffix, build in builders.items():
+        try:
+            seeds[suffix] = build()
+        except ImportError:
+            continue  # chaosmeas[formats] not installed: that format is not fuzzed
+    return seeds
+
+
+SUFFIXES = ["tdms", "uff", "mat", "h5", "flac", "csv.gz"]
+
+
+def check_damaged(path: Path, seed: bytes, edits, cut) -> None:
+    """Write ``seed`` with ``edits`` (fraction of the length, new byte) and cut at the
+    fraction ``cut``, then read it: a sound Series or a one-line InputError, and no
+    Python warning."""
+    data = bytearray(seed)
+    for where, byte in edits:
+        data[min(len(data) - 1, int(where * len(data)))] = byte
+    if cut is not None:
+        data = data[: int(cut * len(data))]
+    path.write_bytes(bytes(data))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a raw warning is a finding
+        check_reader(path)
 
 
 @pytest.fixture(scope="module")
 def seeds(tmp_path_factory):
-    return {
-        "tdms": _tdms(),
-        "uff": _uff(tmp_path_factory),
-        "mat": _mat(),
-        "h5": _hdf5(),
-        "flac": _flac(),
-        "csv.gz": _gzip_csv(),
-    }
+    return lab_seeds(tmp_path_factory.mktemp("seeds"))
 
 
 def test_the_seeds_are_read(tmp_path, seeds):
@@ -105,25 +141,17 @@ def test_the_seeds_are_read(tmp_path, seeds):
 
 @SETTINGS
 @given(
-    suffix=st.sampled_from(["tdms", "uff", "mat", "h5", "flac", "csv.gz"]),
+    suffix=st.sampled_from(SUFFIXES),
     edits=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255)), max_size=4),
     cut=st.one_of(st.none(), st.floats(0, 1)),
 )
 def test_damaged_lab_files_return_series_or_input_error(
     tmp_path, seeds, suffix, edits, cut, caplog, capfd
 ):
-    data = bytearray(seeds[suffix])
-    for where, byte in edits:
-        data[min(len(data) - 1, int(where * len(data)))] = byte
-    if cut is not None:
-        data = data[: int(cut * len(data))]
-    path = tmp_path / f"damaged.{suffix}"
-    path.write_bytes(bytes(data))
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # a raw warning is a finding
-        caplog.clear()
-        with caplog.at_level(logging.WARNING):
-            check_reader(path)
-        assert not caplog.records, [r.getMessage() for r in caplog.records]
+    assume(suffix in seeds)
+    caplog.clear()
+    with caplog.at_level(logging.WARNING):
+        check_damaged(tmp_path / f"damaged.{suffix}", seeds[suffix], edits, cut)
+    assert not caplog.records, [r.getMessage() for r in caplog.records]
     out, err = capfd.readouterr()
     assert out == "" and err == "", (out, err)

@@ -315,7 +315,8 @@ def _read_tdms(path: Path, signal, rate_variable, max_samples: int, kind: str) -
         lg.handlers = [keep]
         lg.propagate = False
     try:
-        with nptdms.TdmsFile.open(path) as tdms:
+        # our own handle: npTDMS leaves its file open when the metadata is damaged
+        with open(path, "rb") as stream, nptdms.TdmsFile.open(stream) as tdms:
             found = [
                 (group, channel)
                 for group in tdms.groups()

@@ -5,6 +5,7 @@ under hypothesis at a high example count. The generators are the ones of
 ``tests/test_io_properties.py``; see ``tests/fuzz/README.md``.
 
     python tests/fuzz/fuzz_readers.py --examples 20000          # hypothesis
+    (CSV text, raw bytes, WAV, and damaged TDMS/UFF58/MAT/HDF5/FLAC/gzip-CSV files)
     python tests/fuzz/fuzz_readers.py --atheris -atheris_runs=200000
 """
 
@@ -18,6 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from test_io_formats_fuzz import SUFFIXES, check_damaged, lab_seeds
 from test_io_properties import check_reader, csv_texts, wav_bytes
 
 
@@ -55,7 +57,18 @@ def run_hypothesis(examples: int, seed: int | None) -> None:
         path.write_bytes(data)
         check_reader(path, channel=channel)
 
-    for case in (csv_case, bytes_case, wav_case):
+    seeds = lab_seeds(workdir)
+
+    @fuzz_settings
+    @given(
+        suffix=st.sampled_from([s for s in SUFFIXES if s in seeds]),
+        edits=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255)), max_size=8),
+        cut=st.one_of(st.none(), st.floats(0, 1)),
+    )
+    def lab_case(suffix, edits, cut):
+        check_damaged(workdir / f"case.{suffix}", seeds[suffix], edits, cut)
+
+    for case in (csv_case, bytes_case, wav_case, lab_case):
         if seed is not None:
             case = hypothesis_seed(seed)(case)
         print(f"{case.__name__}: {examples} examples", flush=True)
