@@ -95,3 +95,25 @@ def test_signal_folders_are_safe_and_distinct():
     assert signal_folders(["group/a b", "group/a_b", "", "x"]) == [
         "group_a_b", "group_a_b-2", "signal", "x",
     ]  # fmt: skip
+
+
+def test_every_channel_of_a_tdms_file(tmp_path, capsys):
+    nptdms = pytest.importorskip("nptdms")
+    x = henon(N, seed=2)[:, 0]
+    path = tmp_path / "bench.tdms"
+    props = {"wf_increment": 1 / RATE}
+    with nptdms.TdmsWriter(path) as writer:
+        writer.write_segment([
+            nptdms.ChannelObject("run", "a", x, properties={**props, "unit_string": "V"}),
+            nptdms.ChannelObject("run", "b", np.sin(0.05 * np.arange(N)),
+                                 properties={**props, "unit_string": "V"}),
+        ])  # fmt: skip
+    out = tmp_path / "r.json"
+    # --column all on a file of channels means every channel
+    code = main(["analyse-file", str(path), "--column", "all", "--preset", "fast",
+                 "--json", str(out), "--quiet"])  # fmt: skip
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert [r["signal"] for r in data["results"]] == ["run/a", "run/b"]
+    assert all(r["sampling_rate_hz"] == RATE for r in data["results"])
+    assert data["results"][0]["verdict"] == "chaotic"
