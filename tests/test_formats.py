@@ -141,12 +141,15 @@ def test_uff58_round_trip_ascii_and_binary(tmp_path, signals, binary):
     np.testing.assert_allclose(read_series(path, channel="0").values, force, atol=1e-10)
 
 
-def test_truncated_uff58_record_names_both_sizes(tmp_path, signals):
+@pytest.mark.parametrize("binary", [False, True])
+def test_truncated_uff58_record_names_both_sizes(tmp_path, signals, binary):
     disp, force = signals
     path = tmp_path / "cut.uff"
     write_uff(path, disp, force)
+    if binary:
+        path.write_bytes(binary_uff(path, [force, disp]))
     text = path.read_bytes()
-    path.write_bytes(text[: len(text) - len(text) // 4])
+    path.write_bytes(text[: len(text) - len(text) // 4 - 3])  # mid-value
     series = read_series(path, channel="vib")
     assert 0 < len(series) < N
     np.testing.assert_allclose(series.values, disp[: len(series)], atol=1e-11)
