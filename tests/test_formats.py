@@ -296,3 +296,20 @@ def test_missing_library_names_the_extra(tmp_path, signals, monkeypatch):
     monkeypatch.setitem(sys.modules, "nptdms", None)  # import nptdms -> ImportError
     with pytest.raises(InputError, match=r"npTDMS.*chaosmeas\[formats\]"):
         read_series(path)
+
+
+def test_bounded_read_of_a_long_dataset_states_its_length(tmp_path, signals):
+    h5py = pytest.importorskip("h5py")
+    disp, _ = signals
+    path = tmp_path / "long.h5"
+    with h5py.File(path, "w") as handle:
+        handle.create_dataset("z", data=disp[np.newaxis, :]).attrs["fs"] = RATE
+    series = read_series(path, max_samples=500)
+    np.testing.assert_array_equal(series.values, disp[:500])
+    assert any(f"holds {N} samples: only the first 500" in w for w in series.warnings)
+    tdms = tmp_path / "long.tdms"
+    write_tdms(tdms, disp, disp[::-1])
+    assert any(
+        f"holds {N} samples: only the first 500" in w
+        for w in read_series(tdms, channel="disp", max_samples=500).warnings
+    )

@@ -208,16 +208,22 @@ def pick_signal(
     return k, why, warnings
 
 
-def _raw(values, *, name, unit, rate, rate_source, metadata, warnings, max_samples, time=None):
+def _raw(
+    values, *, name, unit, rate, rate_source, metadata, warnings, max_samples, time=None,
+    total=None,
+):  # fmt: skip
+    """The RawSignal of a reader; ``total`` is the record's length when only its first
+    ``max_samples + 1`` samples were read."""
     values = np.asarray(values)
+    total = len(values) if total is None else total
     if values.dtype.kind not in "biuf":
         raise InputError(
             f"{metadata['path']}: the signal {name} holds {values.dtype} values, not real "
             "numbers; export the time history (not a spectrum or text)"
         )
-    if len(values) > max_samples:
+    if total > max_samples:
         warnings.append(
-            f"the recording holds {len(values)} samples: only the first {max_samples} were "
+            f"the recording holds {total} samples: only the first {max_samples} were "
             "read (a contiguous subsample); cut the file or raise the limit"
         )
         values = values[:max_samples]
@@ -370,6 +376,7 @@ def _read_tdms(path: Path, signal, rate_variable, max_samples: int, kind: str) -
     return _raw(
         values, name=names[index], unit=properties.get("unit_string"), rate=rate,
         rate_source=source, metadata=metadata, warnings=warnings, max_samples=max_samples,
+        total=n_total,
     )  # fmt: skip
 
 
@@ -568,7 +575,9 @@ class _Lazy:
 
         with h5py.File(self.path, "r") as handle:
             data = handle[self.name]
-            flat = data[()].reshape(-1) if data.size <= n else data[...].reshape(-1)[:n]
+            # only the first n samples along the one axis longer than 1 are read
+            index = tuple(slice(0, n) if d > 1 else slice(None) for d in data.shape)
+            flat = data[index].reshape(-1)
         return np.asarray(flat)
 
 
@@ -632,6 +641,7 @@ def _from_arrays(path, kind, arrays, attributes, signal, rate_variable, max_samp
     return _raw(
         values, name=name, unit=units[index], rate=rate, rate_source=source,
         metadata=metadata, warnings=warnings, max_samples=max_samples, time=time,
+        total=length(chosen),
     )  # fmt: skip
 
 
