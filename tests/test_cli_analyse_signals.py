@@ -117,3 +117,17 @@ def test_every_channel_of_a_tdms_file(tmp_path, capsys):
     assert [r["signal"] for r in data["results"]] == ["run/a", "run/b"]
     assert all(r["sampling_rate_hz"] == RATE for r in data["results"])
     assert data["results"][0]["verdict"] == "chaotic"
+
+
+def test_a_file_that_states_its_kind_is_analysed_as_that_kind(tmp_path):
+    x = henon(N, seed=3)[:, 0]
+    path = tmp_path / "section.csv"
+    path.write_text("# chaosmeas-kind: map\nx\n" + "".join(f"{v!r}\n" for v in x.tolist()))
+    result = analyse_file(path, preset="fast").single
+    assert result.series.metadata["kind"] == "map"
+    assert result.analysis.kind.kind == "map" and result.analysis.kind.source == "file"
+    assert result.analysis.delay.samples == 1  # a map is embedded with delay 1
+    bad = tmp_path / "bad.csv"
+    bad.write_text("# chaosmeas-kind: mystery\nx\n" + "".join(f"{v!r}\n" for v in x.tolist()))
+    with pytest.raises(InputError, match=r"'flow'.*'map'"):
+        analyse_file(bad, preset="fast")

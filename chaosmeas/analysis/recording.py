@@ -196,8 +196,16 @@ def _signals_of(series: Series) -> tuple[str, ...]:
 
 
 def _analyse(series: Series, config, progress):
-    """:func:`pipeline.analyse` with every warning it raises kept as text."""
+    """:func:`pipeline.analyse` with every warning it raises kept as text; a record
+    whose file states its kind (``# chaosmeas-kind: map``, written by the simulator's
+    section CSVs) is analysed as that kind unless the config already names one."""
     from chaosmeas.analysis import pipeline
+    from chaosmeas.analysis.kind import kind_from_metadata
+
+    if config.kind is None:
+        stated = kind_from_metadata(series.metadata)
+        if stated is not None:
+            config = replace(config, kind=stated, kind_source="file")
 
     with _warnings.catch_warnings(record=True) as caught, np.errstate(all="warn"):
         _warnings.simplefilter("always")
