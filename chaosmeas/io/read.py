@@ -20,9 +20,12 @@ in messages are 1-based lines of the file as an editor shows them.
 
 from __future__ import annotations
 
+import lzma
 import os
 import re
 import warnings as _warnings
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -259,9 +262,18 @@ def _read_csv_raw(
             )
     except pd.errors.EmptyDataError as exc:
         raise InputError(f"{path.name} holds no data rows after its header") from exc
-    except OSError as exc:
-        raise InputError(f"cannot read {path}: {exc.strerror or exc}; check the file") from exc
-    except (pd.errors.ParserError, ValueError, UnicodeError, OverflowError, EOFError) as exc:
+    except (zlib.error, lzma.LZMAError, zipfile.BadZipFile, EOFError, OSError) as exc:
+        if compression is None and isinstance(exc, OSError) and exc.strerror:
+            raise InputError(f"cannot read {path}: {exc.strerror}; check the file") from exc
+        if compression is None and not isinstance(exc, EOFError):
+            raise InputError(f"cannot read {path}: {exc}; check the file") from exc
+        detail = " ".join(str(exc).split()) or type(exc).__name__
+        raise InputError(
+            f"{path.name} is a {compression or 'text'} file that cannot be decompressed or "
+            f"read to its end ({detail}); the archive is damaged or cut short: compress "
+            "the export again"
+        ) from exc
+    except (pd.errors.ParserError, ValueError, UnicodeError, OverflowError) as exc:
         detail = " ".join(str(exc).split()).removeprefix("Error tokenizing data. C error: ")
         raise InputError(
             f"{path.name} cannot be parsed as {dialect.label} text ({detail}); "
@@ -329,6 +341,15 @@ def _read_csv_raw(
             f"column {time_index} ('{read_names[time_index]}') was taken as time in seconds "
             "because it increases strictly; name the time column 't' or 'time' to be sure"
         )
+    skipped = [i for i in text_columns if i != signal_index]
+    if skipped:
+        listing = ", ".join(
+            f"'{read_names[i]}' ({text_columns[i][1]!r} at line {text_columns[i][0]})"
+            for i in skipped[:5]
+        )
+        warnings.append(
+            f"{len(skipped)} column(s) hold text, not numbers, and were not read: {listing}"
+        )
     if len(signals) > 1 and column is None:
         warnings.append(
             sniff.several_signals_warning([read_names[i] for i in signals], name, choice)
@@ -354,6 +375,9 @@ def _read_csv_raw(
     }
     if time_index in stamps:
         metadata["start_time"] = stamps[time_index][1]
+    kind = layout.entries.get("chaosmeas-kind")
+    if kind is not None:  # written by the simulator: "map" for section (map) records
+        metadata["kind"] = kind.strip().lower()
     return RawSignal(
         values=values,
         time=time,
@@ -402,21 +426,31 @@ def _numeric_columns(table, names: list[str], first_line: int) -> tuple[dict, di
 
 
 def _timestamps(cells) -> tuple[np.ndarray, str] | None:
-    """A column of ISO 8601 date-times as seconds since its first stamp (NaN where a
-    cell is missing), and the first stamp as written; None for any other text."""
+    """A column of date-times as seconds since its first stamp (NaN where a cell is
+    missing), and the first stamp as written; None for any other text. ISO 8601 stamps
+    are parsed exactly; other forms pandas parses (``01.03.2024 12:00:00.5``: day first
+    with dots, ``3/1/2024 12:00 PM``: month first with slashes) through its mixed
+    format parser."""
     import pandas as pd
 
     present = cells.dropna()
-    if present.empty or not all(sniff.is_timestamp(str(c)) for c in present.iloc[:200]):
+    if present.empty:
+        return None
+    head = [str(c) for c in present.iloc[:200]]
+    if all(sniff.is_timestamp(c) for c in head):
+        options = {"format": "ISO8601"}
+    elif all(sniff.is_datetime(c) for c in head):
+        options = {"format": "mixed", "dayfirst": "." in head[0].split()[0]}
+    else:
         return None
     try:
         with _warnings.catch_warnings():
             _warnings.simplefilter("ignore")
             parsed = pd.to_datetime(
                 cells.astype("string").str.replace(",", ".", regex=False),
-                format="ISO8601",
                 utc=True,
                 errors="coerce",
+                **options,
             )
     except (ValueError, TypeError, OverflowError):
         return None
