@@ -47,6 +47,48 @@ def test_iaaft_keeps_the_values_exactly_and_the_spectrum_closely(kind, lorenz_x)
     assert np.corrcoef(x, s)[0, 1] < 0.5
 
 
+def test_argsort_rows_is_a_stable_argsort_with_ties_signs_and_zeros():
+    rng = np.random.default_rng(5)
+    values = rng.normal(size=(4, 1000)) * 10.0 ** rng.integers(-300, 300, size=(4, 1000))
+    values[0, ::7] = 0.0
+    values[0, 3::7] = -0.0  # -0.0 and 0.0 tie
+    values[1, ::3] = 1.5  # repeated values keep column order
+    values[2] = -np.abs(values[2])
+    np.testing.assert_array_equal(su.argsort_rows(values), np.argsort(values, 1, kind="stable"))
+
+
+def test_iaaft_surrogates_are_distinct_permutations_that_stop_at_the_target(lorenz_x):
+    x = lorenz_x[:4096]
+    batch = su.iaaft_surrogates(x, 5, 3, target=su.IAAFT_TARGET)
+    assert batch.shape == (5, x.size)
+    for s in batch:
+        np.testing.assert_array_equal(np.sort(s), np.sort(x))
+        assert _spectral_mismatch(x, s) < 0.05
+    # independent shuffles give independent surrogates
+    assert np.max(np.abs(np.corrcoef(batch)[np.triu_indices(5, 1)])) < 0.5
+    # stopping at the target gives up spectral accuracy against the fixed point
+    full = su.iaaft_surrogates(x, 5, 3)
+    loose = np.mean([_spectral_mismatch(x, s) for s in batch])
+    tight = np.mean([_spectral_mismatch(x, s) for s in full])
+    assert tight <= loose
+
+
+def test_prediction_error_equals_a_brute_force_locally_constant_predictor():
+    x = rs.ar1(600, 0.9, seed=4)
+    m, delay, k, w = 3, 2, 4, 5
+    err = su.prediction_error(x, m, delay, neighbours=k, theiler=w, n_reference=None)
+    vectors = np.stack([x[i * delay : x.size - (m - 1 - i) * delay] for i in range(m)], 1)
+    n_vec = vectors.shape[0] - delay
+    future = x[(m - 1) * delay + delay :][:n_vec]
+    errors = []
+    for i in range(n_vec):
+        d = np.max(np.abs(vectors[:n_vec] - vectors[i]), axis=1)
+        d[max(0, i - w) : i + w + 1] = np.inf
+        nearest = np.argsort(d, kind="stable")[:k]
+        errors.append(future[i] - future[nearest].mean())
+    assert err == pytest.approx(np.sqrt(np.mean(np.square(errors))) / x.std(), rel=1e-12)
+
+
 def test_match_ends_joins_the_record_smoothly_at_a_fast_fft_length(lorenz_x):
     x = lorenz_x[:7000]
     cut = su.match_ends(x)

@@ -35,14 +35,18 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
+from numba import njit
 
 from chaosmeas.analysis.embedding import delay_embed
+from chaosmeas.analysis.neighbours import nearest_neighbours
 from chaosmeas.errors import InputError
 
 __all__ = [
+    "IAAFT_TARGET",
     "SurrogateTest",
+    "argsort_rows",
     "iaaft",
+    "iaaft_surrogates",
     "match_ends",
     "phase_randomised",
     "prediction_error",
@@ -87,20 +91,41 @@ def iaaft(
     rng: np.random.Generator | int | None = None,
     max_iter: int = 1000,
     tol: float = 1e-2,
+    *,
+    target: float = 0.0,
 ) -> np.ndarray:
-    """Iterative amplitude-adjusted Fourier transform surrogate (Schreiber & Schmitz 1996).
+    """Iterative amplitude-adjusted Fourier transform surrogate (Schreiber & Schmitz 1996):
+    one row of :func:`iaaft_surrogates`."""
+    return iaaft_surrogates(x, 1, rng, max_iter=max_iter, tol=tol, target=target)[0]
+
+
+def iaaft_surrogates(
+    x: np.ndarray,
+    n_surrogates: int,
+    rng: np.random.Generator | int | None = None,
+    *,
+    max_iter: int = 1000,
+    tol: float = 1e-2,
+    target: float = 0.0,
+) -> np.ndarray:
+    """``n_surrogates`` IAAFT surrogates of x (Schreiber & Schmitz 1996), shape (n_surrogates, n).
 
     Starting from a random shuffle, alternately impose the Fourier amplitudes of x and then
     its exact values by rank ordering. The paper iterates to a fixed point of the ranks;
     on smooth signals the last hundreds of sweeps only swap ranks of nearly equal values
     while the spectrum no longer improves (measured on Lorenz x, N = 17280: relative
-    squared amplitude mismatch 1e-6 after 40 sweeps, 6e-7 after 320). So the iteration
-    stops at a fixed point, when the mismatch sum(|S| - |X|)^2 / sum |X|^2 improves by less
-    than the fraction ``tol`` in one sweep, or after ``max_iter`` sweeps. It always ends on
-    the rank-ordering step: the surrogate is an exact permutation of x. That last step
-    costs a little spectral accuracy: the periodogram mismatch sum|P_s - P_x| / sum P_x is
-    ~1e-3 for Lorenz x, Hénon x or a cubed AR(1), but 6 % for the extremely skewed
-    exp(AR(1)) (skewness 31), where no permutation can carry the spectrum exactly.
+    squared amplitude mismatch 1e-6 after 40 sweeps, 6e-7 after 320). So a surrogate stops
+    at a fixed point, when the mismatch sum(|S| - |X|)^2 / sum |X|^2 falls to ``target``
+    or improves by less than the fraction ``tol`` in one sweep, or after ``max_iter``
+    sweeps. It always ends on the rank-ordering step: the surrogate is an exact permutation
+    of x. That last step costs a little spectral accuracy: the periodogram mismatch
+    sum|P_s - P_x| / sum P_x is ~1e-3 for Lorenz x, Hénon x or a cubed AR(1), but 6 % for
+    the extremely skewed exp(AR(1)) (skewness 31), where no permutation can carry the
+    spectrum exactly.
+
+    All surrogates iterate together: one real FFT (``rfft``/``irfft``) and one sort per
+    sweep over a 2-D array, the target amplitudes and sorted values computed once, and a
+    surrogate leaves the batch as soon as it has converged.
     """
     x = _as_series(x)
     rng = np.random.default_rng(rng)
@@ -108,26 +133,87 @@ def iaaft(
     sorted_values = np.sort(x)
     target_amplitude = np.abs(np.fft.rfft(x))
     target_power = np.sum(target_amplitude**2) or 1.0
-    surrogate = rng.permutation(x)
-    order = np.argsort(surrogate, kind="stable")
-    previous_mismatch = np.inf
+    surrogates = np.stack([rng.permutation(x) for _ in range(int(n_surrogates))])
+    index_bits = _index_bits(n)
+    order = argsort_rows(surrogates)
+    previous_mismatch = np.full(surrogates.shape[0], np.inf)
+    active = np.arange(surrogates.shape[0])
     for _ in range(int(max_iter)):
-        spectrum = np.fft.rfft(surrogate)
+        spectrum = np.fft.rfft(surrogates[active], axis=1)
         modulus = np.abs(spectrum)
-        mismatch = np.sum((modulus - target_amplitude) ** 2) / target_power
-        if mismatch > (1.0 - tol) * previous_mismatch:
-            break
-        previous_mismatch = mismatch
+        mismatch = np.sum((modulus - target_amplitude) ** 2, axis=1) / target_power
+        going = (mismatch > target) & (mismatch <= (1.0 - tol) * previous_mismatch[active])
+        if not going.all():
+            active, spectrum, modulus = active[going], spectrum[going], modulus[going]
+            if not active.size:
+                break
+        previous_mismatch[active] = mismatch[going]
         # impose the amplitudes, keep the phases (an exact zero has no phase: take 0)
-        phase = np.where(modulus > 0, spectrum / np.where(modulus > 0, modulus, 1.0), 1.0)
-        candidate = np.fft.irfft(target_amplitude * phase, n)
-        new_order = np.argsort(candidate, kind="stable")
-        surrogate = np.empty(n)
-        surrogate[new_order] = sorted_values
-        if np.array_equal(new_order, order):
+        zero = modulus == 0
+        spectrum[zero] = 1.0
+        modulus[zero] = 1.0
+        spectrum *= target_amplitude / modulus
+        keys = _packed_keys(np.fft.irfft(spectrum, n, axis=1), index_bits)
+        keys.sort(axis=1)
+        moved = _rank_order(surrogates, order, active, keys, index_bits, sorted_values)
+        active = active[moved]
+        if not active.size:
             break
-        order = new_order
-    return surrogate
+    return surrogates
+
+
+def argsort_rows(values: np.ndarray) -> np.ndarray:
+    """``np.argsort(values, axis=1, kind="stable")`` of a 2-D float array, by sorting packed
+    integer keys instead (:func:`_packed_keys`): an integer sort is 2-3x faster than an
+    argsort, which is most of an IAAFT sweep."""
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    index_bits = _index_bits(values.shape[1])
+    keys = _packed_keys(values, index_bits)
+    keys.sort(axis=1)
+    return keys & np.int64((1 << index_bits) - 1)
+
+
+def _index_bits(n: int) -> int:
+    bits = max(1, int(n - 1).bit_length())
+    if bits > 40:
+        raise InputError(f"a series of {n} samples is too long for a surrogate; cut it")
+    return bits
+
+
+@njit(cache=True)
+def _packed_keys(values, index_bits):
+    """Sort keys of each row: the value's order-preserving integer image (IEEE order =
+    signed-integer order once the magnitude bits of negatives are flipped) with its low
+    ``index_bits`` bits replaced by the column index. Values closer than 2^-(52 - b)
+    relative (7e-12 at 32768 columns) count as ties and keep their column order, as in a
+    stable argsort."""
+    keys = np.empty(values.shape, dtype=np.int64)
+    magnitude = np.int64(0x7FFFFFFFFFFFFFFF)
+    for r in range(values.shape[0]):
+        bits = (values[r] + 0.0).view(np.int64)  # + 0.0: -0.0 -> 0.0
+        for j in range(values.shape[1]):
+            b = bits[j]
+            key = b ^ ((b >> 63) & magnitude)
+            keys[r, j] = ((key >> index_bits) << index_bits) | j
+    return keys
+
+
+@njit(cache=True)
+def _rank_order(surrogates, order, active, sorted_keys, index_bits, sorted_values):
+    """Give the rows ``active`` of ``surrogates`` the data's values in the ranks of the
+    sorted keys (:func:`_packed_keys`), remember those ranks in ``order``, and return
+    True where a row's ranks moved."""
+    mask = np.int64((1 << index_bits) - 1)
+    moved = np.zeros(active.size, dtype=np.bool_)
+    for a in range(active.size):
+        row = active[a]
+        for j in range(sorted_keys.shape[1]):
+            k = sorted_keys[a, j] & mask
+            surrogates[row, k] = sorted_values[j]
+            if order[row, j] != k:
+                moved[a] = True
+                order[row, j] = k
+    return moved
 
 
 def _is_fast_length(n: int) -> bool:
@@ -214,23 +300,17 @@ def prediction_error(
         )
     lead = (dimension - 1) * delay + horizon  # index of the predicted sample from v_i
     future = x[lead : lead + n_vec]
-    points = np.ascontiguousarray(vectors[:n_vec])
-    tree = cKDTree(points)
     rng = np.random.default_rng(seed)
     if n_reference is None or n_reference >= n_vec:
         reference = np.arange(n_vec)
     else:
         reference = np.sort(rng.choice(n_vec, size=int(n_reference), replace=False))
-    # a query of k + (2w + 1) neighbours always leaves k outside the Theiler window
-    k = min(neighbours + 2 * theiler + 1, n_vec)
-    _, idx = tree.query(points[reference], k=k, p=np.inf)
-    idx = np.atleast_2d(idx)
-    valid = np.abs(idx - reference[:, None]) > theiler
-    # keep the first `neighbours` valid columns of each row (rows are sorted by distance)
-    keep = valid & (np.cumsum(valid, axis=1) <= neighbours)
-    counts = keep.sum(axis=1)
-    prediction = np.where(keep, future[idx], 0.0).sum(axis=1) / np.maximum(counts, 1)
-    error = future[reference] - prediction
+    found = nearest_neighbours(
+        vectors[:n_vec], int(neighbours), theiler=theiler, queries=reference, norm="max"
+    )
+    counts = found.found
+    prediction = np.where(found.indices >= 0, future[found.indices], 0.0).sum(axis=1)
+    error = future[reference] - prediction / np.maximum(counts, 1)
     spread = x.std()
     return float(np.sqrt(np.mean(error[counts > 0] ** 2)) / spread) if spread > 0 else 0.0
 
@@ -280,6 +360,14 @@ _STATISTICS = {"prediction_error": "less", "time_reversal": "two-sided"}
 
 _GENERATORS = {"iaaft": iaaft, "phase_randomised": phase_randomised}
 
+# Amplitude mismatch sum(|S| - |X|)^2 / sum |X|^2 at which the test stops iterating an IAAFT
+# surrogate. Iterating on to the fixed point (~1e-8, 40-60 sweeps) changed nothing the test
+# sees: the data's prediction error, in standard deviations of its 19 surrogates', for a
+# cubed AR(1) (N = 16384, 4 seeds) was -0.49 after 5 sweeps, -0.45 after 10 and 60; for
+# AR(1) phi = 0.95 0.53-0.59 throughout. 1e-4 is reached in 2-12 sweeps (AR(1), Lorenz x,
+# Hénon x, cubed AR(1)). False-rejection and rejection rates: benchmarks/bench_surrogates.py.
+IAAFT_TARGET = 1e-4
+
 
 def surrogate_test(
     x: np.ndarray,
@@ -293,6 +381,7 @@ def surrogate_test(
     delay: int = 1,
     dimension: int = 3,
     max_iter: int = 1000,
+    iaaft_target: float = IAAFT_TARGET,
     trim_ends: bool = True,
 ) -> SurrogateTest:
     """Test the linear-Gaussian null hypothesis by a rank test (Theiler et al. 1992;
@@ -303,6 +392,8 @@ def surrogate_test(
     (give ``alternative`` for it: "less", "greater" or "two-sided"). ``delay`` and
     ``dimension`` are the embedding of the named statistics. With ``trim_ends`` the record
     is first cut to the sub-record with smoothly joining ends (:func:`match_ends`).
+    ``iaaft_target``: the amplitude mismatch at which an IAAFT surrogate is good enough
+    (:func:`iaaft_surrogates`; default :data:`IAAFT_TARGET`).
 
     A level of 95 % needs n_surrogates >= 19 one-sided and >= 39 two-sided; fewer are
     refused because the test could never reject.
@@ -347,15 +438,12 @@ def surrogate_test(
     if trim_ends:
         x = x[match_ends(x)]
     rng = np.random.default_rng(seed)
-    generate = _GENERATORS[kind]
     value = float(compute(x))
-    surrogate_values = np.empty(n_surrogates)
-    for i in range(n_surrogates):
-        if kind == "iaaft":
-            s = generate(x, rng, max_iter=max_iter)
-        else:
-            s = generate(x, rng)
-        surrogate_values[i] = compute(s)
+    if kind == "iaaft":
+        series = iaaft_surrogates(x, n_surrogates, rng, max_iter=max_iter, target=iaaft_target)
+    else:
+        series = [phase_randomised(x, rng) for _ in range(n_surrogates)]
+    surrogate_values = np.array([compute(s) for s in series], dtype=np.float64)
     rank_low = 1 + int(np.count_nonzero(surrogate_values <= value))
     rank_high = 1 + int(np.count_nonzero(surrogate_values >= value))
     if alternative == "less":
