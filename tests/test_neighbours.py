@@ -80,3 +80,30 @@ def test_bounded_tree_queries_give_the_same_neighbours(monkeypatch):
     np.testing.assert_array_equal(chunked.distances, whole.distances)
     _, bd = _brute(points, 3, 30, None, np.inf)
     np.testing.assert_allclose(chunked.distances, bd, rtol=1e-12)
+
+
+def test_nearest_in_another_point_set_equals_brute_force():
+    rng = np.random.default_rng(2)
+    points, queries = rng.normal(size=(300, 3)), rng.normal(size=(40, 3))
+    for norm, p in (("max", np.inf), ("euclidean", 2)):
+        found = neighbours.nearest_in(points, queries, 4, norm=norm)
+        d = np.linalg.norm(queries[:, None, :] - points[None, :, :], ord=p, axis=2)
+        np.testing.assert_array_equal(found.indices, np.argsort(d, axis=1, kind="stable")[:, :4])
+        np.testing.assert_allclose(found.distances, np.sort(d, axis=1)[:, :4])
+    # fewer points than k: the rest is marked missing
+    short = neighbours.nearest_in(points[:2], queries, 4)
+    assert (short.found == 2).all() and np.isinf(short.distances[:, 2:]).all()
+
+
+def test_a_subsample_with_record_times_keeps_the_theiler_window_in_record_time():
+    rng = np.random.default_rng(3)
+    full = rng.normal(size=(400, 2))
+    times = np.sort(rng.choice(400, size=150, replace=False))
+    points = full[times]
+    found = nearest_neighbours(points, 3, theiler=6, times=times, queries=np.arange(0, 150, 7))
+    for row, q in enumerate(found.queries):
+        d = np.max(np.abs(points - points[q]), axis=1)
+        d[np.abs(times - times[q]) <= 6] = np.inf
+        np.testing.assert_array_equal(found.indices[row], np.argsort(d, kind="stable")[:3])
+    with pytest.raises(InputError, match="one time per point"):
+        nearest_neighbours(points, 3, times=times[:-1])

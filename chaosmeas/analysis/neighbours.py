@@ -20,7 +20,7 @@ from scipy.spatial import cKDTree
 
 from chaosmeas.errors import InputError
 
-__all__ = ["Neighbours", "minkowski_p", "nearest_neighbours", "neighbour_tree"]
+__all__ = ["Neighbours", "minkowski_p", "nearest_in", "nearest_neighbours", "neighbour_tree"]
 
 # candidate (index, distance) entries requested from the tree in one call: ~64 MB
 MAX_CANDIDATES = 1 << 22
@@ -77,14 +77,17 @@ def nearest_neighbours(
     radius: float | None = None,
     norm: str = "max",
     tree: cKDTree | None = None,
+    times: np.ndarray | None = None,
 ) -> Neighbours:
     """The ``k`` nearest neighbours of each query vector among the rows of ``points``,
-    excluding the vector itself and every row ``j`` with ``|i - j| <= theiler``.
+    excluding the vector itself and every row ``j`` with ``|t_i - t_j| <= theiler``.
 
     ``queries``: indices of the query rows (default: every row). ``radius``: only
     neighbours at distance <= radius count (a fixed-size neighbourhood, Kantz 1994).
     ``norm``: "max" (the default of the correlation sums) or "euclidean". ``tree``: a tree
     from :func:`neighbour_tree` over the same ``points`` to avoid building it again.
+    ``times``: the record time (sample index, increasing) of each row, when the rows are a
+    subsample of the record's vectors; default the row index.
     """
     points = np.asarray(points, dtype=np.float64)
     n = points.shape[0]
@@ -97,6 +100,11 @@ def nearest_neighbours(
     p = minkowski_p(norm)
     tree = neighbour_tree(points) if tree is None else tree
     queries = np.arange(n) if queries is None else np.asarray(queries, dtype=np.int64)
+    times = np.arange(n) if times is None else np.asarray(times, dtype=np.int64)
+    if times.shape != (n,):
+        raise InputError(f"times must give one time per point ({n}), got shape {times.shape}")
+    # a sentinel time for the tree's "missing" index n
+    times = np.append(times, np.iinfo(np.int64).min // 2)
     bound = np.inf if radius is None else float(radius) * (1 + 1e-12)
     indices = np.full((queries.size, k), -1, dtype=np.int64)
     distances = np.full((queries.size, k), np.inf)
@@ -109,7 +117,7 @@ def nearest_neighbours(
         dist, idx = tree.query(points[queries[todo]], k=k_query, p=p, distance_upper_bound=bound)
         dist = dist.reshape(todo.size, k_query)
         idx = idx.reshape(todo.size, k_query)
-        valid = (idx < n) & (np.abs(idx - queries[todo, None]) > theiler)
+        valid = (idx < n) & (np.abs(times[idx] - times[queries[todo], None]) > theiler)
         # a row is finished when it has k admissible neighbours, when the tree ran out of
         # points within the radius (a missing entry, idx == n), or when no larger query
         # could add any
@@ -133,3 +141,34 @@ def nearest_neighbours(
         todo = np.concatenate([search(rows, k_query) for rows in np.array_split(todo, n_calls)])
         k_query = min(2 * k_query, k_max)
     return Neighbours(queries, indices, distances)
+
+
+def nearest_in(
+    points: np.ndarray,
+    query_points: np.ndarray,
+    k: int = 1,
+    *,
+    norm: str = "max",
+    tree: cKDTree | None = None,
+) -> Neighbours:
+    """The ``k`` nearest rows of ``points`` to each row of ``query_points``, vectors of
+    another stretch of record (no Theiler window: none of them is among ``points``).
+
+    The cross-prediction of one segment from another (Schreiber, Phys. Rev. Lett. 78, 843
+    (1997)) asks this. ``queries`` of the result is ``arange(len(query_points))``.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    query_points = np.asarray(query_points, dtype=np.float64)
+    k = int(k)
+    if k < 1:
+        raise InputError(f"the number of neighbours must be >= 1, got {k}")
+    tree = neighbour_tree(points) if tree is None else tree
+    n = points.shape[0]
+    dist, idx = tree.query(query_points, k=min(k, n), p=minkowski_p(norm))
+    dist = dist.reshape(query_points.shape[0], -1)
+    idx = idx.reshape(query_points.shape[0], -1)
+    indices = np.full((query_points.shape[0], k), -1, dtype=np.int64)
+    distances = np.full((query_points.shape[0], k), np.inf)
+    indices[:, : idx.shape[1]] = idx
+    distances[:, : dist.shape[1]] = dist
+    return Neighbours(np.arange(query_points.shape[0]), indices, distances)

@@ -1,0 +1,348 @@
+"""Is the record stationary? Segments of it compared, calibrated against shuffled time order.
+
+Time-averaged invariants (D2, Lyapunov exponents, the surrogate test's null) presuppose
+that the record samples one and the same invariant measure from start to end. A noise
+level that triples halfway, a belt speed or normal force that drifts, a slowly growing
+amplitude: the record then mixes several measures, and a "D2" of the mixture means
+nothing. Every text of the field says to check this first (Kantz & Schreiber, *Nonlinear
+Time Series Analysis*, ch. 2.4 and 13.2).
+
+The test, after Schreiber (Phys. Rev. Lett. 78, 843 (1997): the cross-prediction error
+of every segment from every other as a measure of their dynamical similarity):
+
+1. Cut the record into S consecutive segments of equal length, each long enough to cover
+   many correlation times, and leave a gap of a Theiler window plus the embedding span
+   between them, so no delay vector of one segment is correlated in time with one of the
+   next.
+2. gamma_ij = the error of the locally constant predictor (the statistic of the surrogate
+   test, :func:`chaosmeas.analysis.surrogates.prediction_error`) of segment j's futures
+   (one delay ahead) from the ``neighbours`` nearest delay vectors of segment i, in
+   standard deviations of the record; gamma_ii excludes the Theiler window. The
+   dissimilarity D_ij = gamma_ij + gamma_ji - gamma_ii - gamma_jj is how much worse the
+   two segments predict each other than themselves: zero for segments of one dynamics,
+   positive when the attractor moved (a mean or parameter drift), changed size (a
+   modulation) or the noise changed. Long records are represented by random subsamples
+   of at most ``max_vectors`` prediction points and ``max_points`` database vectors per
+   segment.
+3. Statistic: the Mantel correlation between D_ij and the time lag |i - j| (Mantel, Cancer
+   Res. 27, 209 (1967)). Any change that is slow or one-off (a drift, a jump, a slow
+   modulation) makes segments far apart in time more different than neighbours.
+4. Null: a stationary record's segments are exchangeable: their time order carries no
+   information. The p-value is the fraction of random re-orderings of the segments whose
+   Mantel correlation is at least the observed one (a permutation test; exact under
+   exchangeability). A stationary record is therefore flagged at the nominal rate.
+
+Why not the distributions alone: a kernel two-sample distance of the segments' delay
+vectors (Kantz, Phys. Rev. E 49, 5091 (1994), cross-correlation sums) in the same test
+missed a Lorenz flow whose rho drifts from 28 to 40 over 160 time units (1 of 5 seeds at
+p <= 0.05), where the cross-prediction errors flag 5 of 5 (p = 0.001-0.013): a chaotic
+flow's segments differ a lot in *where* on the attractor they spend their time, little
+in how nearby states evolve.
+
+The result also names the split that separates the record best (segments 1..k against
+k+1..S, the largest between-group minus within-group dissimilarity, the energy statistic
+of Székely & Rizzo) and each segment's mean, standard deviation and dissimilarity to the
+others: the segment-by-segment statistic for a report panel (:func:`plot_stationarity`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from chaosmeas.analysis.embedding import delay_embed
+from chaosmeas.analysis.neighbours import nearest_in, nearest_neighbours, neighbour_tree
+from chaosmeas.errors import InputError
+
+__all__ = [
+    "MAX_SEGMENTS",
+    "MIN_SEGMENTS",
+    "StationarityTest",
+    "plot_stationarity",
+    "segment_bounds",
+    "stationarity_test",
+]
+
+MIN_SEGMENTS = 4  # 4! = 24 orderings: the smallest count whose p-value can reach 0.05
+MAX_SEGMENTS = 16
+# A segment spans at least this many delays (the delay ~ a quarter of a dominant period or
+# the decorrelation time: 80 delays ~ 20 periods) and this many samples, so that it samples
+# the measure. Shorter segments break the exchangeability the null rests on: Lorenz x
+# (dt = 0.04, delay 4, N = 2000) was flagged in 6 of 40 seeds at 5 % with 40 delays per
+# segment (11 segments), in 2 of 40 with 80 (5 segments); at dt = 0.01, N = 8000: 6 and 3
+# of 40. Neighbouring segments of a short record share its slowest motion (the lobe
+# switching of the Lorenz attractor).
+SEGMENT_DELAYS = 80
+SEGMENT_SAMPLES = 100
+
+
+@dataclass(frozen=True)
+class StationarityTest:
+    """Result of :func:`stationarity_test`.
+
+    ``bounds`` (S, 2): first and one-past-last sample each segment's predictions use.
+    ``dissimilarity`` (S, S): the excess cross-prediction error D_ij (zero diagonal), in
+    standard deviations of the record; ``self_prediction`` (S,): gamma_ii.
+    ``statistic``: the Mantel correlation of D_ij with |i - j|; ``p_value`` its
+    permutation p-value (None when the record is too short for ``MIN_SEGMENTS``
+    segments); ``stationary``: p_value > alpha (None when untested). ``split``: k, the
+    best split into segments [0, k) and [k, S); ``between`` and ``within``: the mean D_ij
+    across and within its two groups. ``segment_mean``, ``segment_std``: in signal units;
+    ``segment_distance``: each segment's mean D_ij to the others.
+    """
+
+    n_segments: int
+    bounds: np.ndarray = field(repr=False)
+    dissimilarity: np.ndarray = field(repr=False)
+    self_prediction: np.ndarray = field(repr=False)
+    statistic: float | None
+    p_value: float | None
+    alpha: float
+    stationary: bool | None
+    split: int | None
+    between: float | None
+    within: float | None
+    segment_mean: np.ndarray = field(repr=False)
+    segment_std: np.ndarray = field(repr=False)
+    segment_distance: np.ndarray = field(repr=False)
+    n_permutations: int
+    parameters: dict = field(default_factory=dict)
+    reason: str = ""
+
+    @property
+    def flagged(self) -> bool:
+        """True when the test rejected stationarity."""
+        return self.stationary is False
+
+    def groups(self, split: int | None = None) -> tuple[tuple[float, float], ...]:
+        """(mean, standard deviation) of segments [0, k) and [k, S), k = ``split``
+        (default the best split), pooled from the segment statistics."""
+        k = self.split if split is None else int(split)
+        out = []
+        for sl in (slice(0, k), slice(k, None)):
+            m, sd = self.segment_mean[sl], self.segment_std[sl]
+            mean = float(np.mean(m))
+            out.append((mean, float(np.sqrt(np.mean(sd**2 + (m - mean) ** 2)))))
+        return tuple(out)
+
+    def describe(self, unit: str = "") -> str:
+        """One sentence with the numbers: the warning of a flagged record."""
+        if self.p_value is None:
+            return f"stationarity not tested: {self.reason}"
+        k, s = self.split, self.n_segments
+        first, second = self.groups()
+        u = f" {unit}" if unit else ""
+        verdict = "non-stationary" if self.flagged else "stationary"
+        ratio = (
+            f" ({self.between / self.within:.3g}x the within-group value)"
+            if self.within is not None and self.within > 0
+            else ""
+        )
+        return (
+            f"the record is {verdict} (p = {self.p_value:.3g} that the segments' time order "
+            f"is irrelevant, {s} segments, permutation test): segments 1-{k} (samples "
+            f"{self.bounds[0, 0]}-{self.bounds[k - 1, 1]}) and {k + 1}-{s} (samples "
+            f"{self.bounds[k, 0]}-{self.bounds[-1, 1]}) differ most: mean {first[0]:.4g} "
+            f"vs {second[0]:.4g}{u}, standard deviation {first[1]:.4g} vs {second[1]:.4g}"
+            f"{u}; predicting one group from the other raises the prediction error by "
+            f"{self.between:.3g} standard deviations{ratio}"
+        )
+
+
+def segment_bounds(n_vectors: int, n_segments: int, gap: int) -> np.ndarray:
+    """(S, 2) half-open ranges of delay-vector indices of S equal segments of
+    ``n_vectors`` vectors, each shortened by ``gap`` vectors at its end."""
+    edges = np.linspace(0, n_vectors, n_segments + 1).astype(np.int64)
+    return np.stack([edges[:-1], edges[1:] - gap], axis=1)
+
+
+def _default_segments(n_vectors: int, delay: int, gap: int) -> int:
+    length = max(SEGMENT_SAMPLES, SEGMENT_DELAYS * delay) + gap
+    return int(min(MAX_SEGMENTS, n_vectors // length))
+
+
+def stationarity_test(
+    x: np.ndarray,
+    dimension: int = 3,
+    delay: int = 1,
+    *,
+    n_segments: int | None = None,
+    theiler: int | None = None,
+    neighbours: int = 5,
+    alpha: float = 0.05,
+    n_permutations: int = 999,
+    max_vectors: int = 256,
+    max_points: int = 4096,
+    seed: int | None = 0,
+) -> StationarityTest:
+    """Test whether the segments of ``x`` share one dynamics (module docstring).
+
+    ``dimension``, ``delay``: the embedding of the cross-predictions (the pipeline's
+    delay; the horizon is one delay). ``n_segments``: default as many as fit with at least
+    max(100, 80 delays) samples each, between 4 and 16. ``theiler``: the window left out
+    of a segment's self-prediction and, with the embedding span, the gap between segments
+    (default 2 delays). ``neighbours``: of the locally constant predictor. ``alpha``:
+    level of the test. ``max_vectors``/``max_points``: prediction points / database
+    vectors per segment (random subsamples above).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim != 1:
+        raise InputError(f"a stationarity test needs a one-dimensional series, got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise InputError("the series contains NaN or infinite values; remove or interpolate them")
+    if not 0 < alpha < 1:
+        raise InputError(f"alpha must lie in (0, 1), got {alpha!r}")
+    delay, dimension, k = int(delay), int(dimension), int(neighbours)
+    theiler = 2 * delay if theiler is None else int(theiler)
+    if theiler < 0 or k < 1:
+        raise InputError(f"need theiler >= 0 and neighbours >= 1, got {theiler}, {k}")
+    gap = (dimension - 1) * delay + theiler
+    spread = x.std()
+    z = (x - x.mean()) / (spread if spread > 0 else 1.0)
+    vectors = delay_embed(z, dimension, delay)[:-delay]  # vectors with a future one delay on
+    future = z[dimension * delay :]
+    n_vec = vectors.shape[0]
+    s = _default_segments(n_vec, delay, gap) if n_segments is None else int(n_segments)
+    params = {"dimension": dimension, "delay": delay, "theiler": theiler, "gap": gap}
+    shortest = 2 * theiler + k + 2  # a self-prediction needs k neighbours outside the window
+    if s < MIN_SEGMENTS or n_vec // max(s, 1) - gap < shortest:
+        length = max(SEGMENT_SAMPLES, SEGMENT_DELAYS * delay, shortest) + gap
+        reason = (
+            f"{x.size} samples are too few for {MIN_SEGMENTS} or more segments of "
+            f"sufficient length (about {MIN_SEGMENTS * length + dimension * delay} needed)"
+        )
+        if n_segments is not None:
+            raise InputError(f"stationarity test: {reason}")
+        return _untested(reason, alpha, params)
+    rng = np.random.default_rng(seed)
+    bounds = segment_bounds(n_vec, s, gap)
+    database, queries = [], []  # record indices; queries are positions in the database
+    for a, b in bounds:
+        idx = np.arange(a, b)
+        base = idx if idx.size <= max_points else np.sort(rng.choice(idx, max_points, False))
+        database.append(base)
+        queries.append(np.sort(rng.choice(base.size, min(base.size, max_vectors), False)))
+    gamma = np.empty((s, s))
+    for i, base in enumerate(database):
+        points = np.ascontiguousarray(vectors[base])
+        tree = neighbour_tree(points)
+        for j, q in enumerate(queries):
+            if i == j:
+                found = nearest_neighbours(
+                    points, k, theiler=theiler, queries=q, tree=tree, times=base
+                )
+            else:
+                found = nearest_in(points, vectors[database[j][q]], k, tree=tree)
+            ok = found.indices >= 0
+            futures = np.where(ok, future[base[np.maximum(found.indices, 0)]], 0.0)
+            prediction = futures.sum(axis=1) / np.maximum(ok.sum(axis=1), 1)
+            gamma[i, j] = np.sqrt(np.mean((future[database[j][q]] - prediction) ** 2))
+    diag = np.diag(gamma)
+    dissimilarity = gamma + gamma.T - diag[:, None] - diag[None, :]
+    np.fill_diagonal(dissimilarity, 0.0)
+    statistic, p_value = _mantel(dissimilarity, n_permutations, rng)
+    split, between, within = _best_split(dissimilarity)
+    sample_bounds = np.stack([bounds[:, 0], bounds[:, 1] + dimension * delay], axis=1)
+    seg_mean = np.array([x[a:b].mean() for a, b in sample_bounds])
+    seg_std = np.array([x[a:b].std() for a, b in sample_bounds])
+    params["vectors_per_segment"] = int(min(q.size for q in queries))
+    params["neighbours"] = k
+    return StationarityTest(
+        n_segments=s,
+        bounds=sample_bounds,
+        dissimilarity=dissimilarity,
+        self_prediction=diag.copy(),
+        statistic=statistic,
+        p_value=p_value,
+        alpha=float(alpha),
+        stationary=bool(p_value > alpha),
+        split=split,
+        between=between,
+        within=within,
+        segment_mean=seg_mean,
+        segment_std=seg_std,
+        segment_distance=dissimilarity.sum(axis=1) / (s - 1),
+        n_permutations=int(n_permutations),
+        parameters=params,
+    )
+
+
+def _untested(reason, alpha, params) -> StationarityTest:
+    empty = np.empty(0)
+    return StationarityTest(
+        n_segments=0, bounds=np.empty((0, 2), dtype=np.int64), dissimilarity=np.empty((0, 0)),
+        self_prediction=empty, statistic=None, p_value=None, alpha=float(alpha),
+        stationary=None, split=None, between=None, within=None, segment_mean=empty,
+        segment_std=empty, segment_distance=empty, n_permutations=0, parameters=params,
+        reason=reason,
+    )  # fmt: skip
+
+
+def _mantel(dissimilarity: np.ndarray, n_permutations: int, rng) -> tuple[float, float]:
+    """Mantel correlation of D_ij (i < j) with |i - j| and its one-sided permutation
+    p-value (1 + #{orderings at least as correlated}) / (1 + n_permutations)."""
+    s = dissimilarity.shape[0]
+    i, j = np.triu_indices(s, 1)
+    d = dissimilarity[i, j] - dissimilarity[i, j].mean()
+    lag = np.abs(i - j).astype(np.float64)
+    lag_c = lag - lag.mean()  # every ordering has the same multiset of lags
+    norm = np.sqrt(np.sum(d * d) * np.sum(lag_c * lag_c))
+    if norm == 0.0:
+        return 0.0, 1.0
+    observed = float(d @ lag_c / norm)
+    order = np.argsort(rng.random((int(n_permutations), s)), axis=1)
+    lags = np.abs(order[:, i] - order[:, j]) - lag.mean()
+    null = lags @ d / norm
+    exceed = int(np.count_nonzero(null >= observed - 1e-12))
+    return observed, (1 + exceed) / (1 + int(n_permutations))
+
+
+def _best_split(dissimilarity: np.ndarray) -> tuple[int, float, float]:
+    """The k maximising (k (S-k) / S) (mean between - mean within) of the groups [0, k)
+    and [k, S) (the energy statistic of a change point), with its two means."""
+    s = dissimilarity.shape[0]
+    best = (-np.inf, 1, 0.0, 0.0)
+    for k in range(1, s):
+        between = float(dissimilarity[:k, k:].mean())
+        within_sum = dissimilarity[:k, :k].sum() / 2 + dissimilarity[k:, k:].sum() / 2
+        within_n = k * (k - 1) / 2 + (s - k) * (s - k - 1) / 2
+        within = float(within_sum / within_n) if within_n else 0.0
+        score = k * (s - k) / s * (between - within)
+        if score > best[0]:
+            best = (score, k, between, within)
+    return best[1], best[2], best[3]
+
+
+def plot_stationarity(result: StationarityTest, *, time_scale: float = 1.0, unit: str = ""):
+    """The segment-by-segment panel: (left) each segment's mean +- standard deviation
+    against its centre in time, the best split marked, (right) the dissimilarity matrix.
+    ``time_scale`` converts samples to the time axis (1 / sampling rate). Returns a
+    matplotlib Figure (Agg canvas, no pyplot state) or None when the record was untested.
+    """
+    if result.p_value is None:
+        return None
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8.0, 3.6))
+    FigureCanvasAgg(fig)
+    left, right = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.6, 1.0]})
+    centre = result.bounds.mean(axis=1) * time_scale
+    left.errorbar(centre, result.segment_mean, yerr=result.segment_std, fmt="o", capsize=3)
+    split_at = 0.5 * (result.bounds[result.split - 1, 1] + result.bounds[result.split, 0])
+    left.axvline(split_at * time_scale, color="C3", ls="--", label="best split")
+    left.set_xlabel("time" if time_scale != 1.0 else "sample")
+    left.set_ylabel(f"segment mean +- std{f' [{unit}]' if unit else ''}")
+    state = "non-stationary" if result.flagged else "stationary"
+    left.set_title(f"{state}: p = {result.p_value:.3g}", fontsize=10)
+    left.legend(fontsize=8)
+    image = right.imshow(result.dissimilarity, cmap="viridis", origin="lower")
+    ticks = np.arange(result.n_segments)
+    right.set_xticks(ticks, [str(t + 1) for t in ticks], fontsize=7)
+    right.set_yticks(ticks, [str(t + 1) for t in ticks], fontsize=7)
+    right.set_xlabel("segment")
+    right.set_title("excess cross-prediction error", fontsize=10)
+    fig.colorbar(image, ax=right, shrink=0.8)
+    fig.tight_layout()
+    return fig

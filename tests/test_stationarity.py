@@ -1,0 +1,162 @@
+"""chaosmeas.analysis.stationarity: records whose dynamics change are flagged, with the
+segments and numbers; stationary records are flagged at no more than the nominal rate."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from chaosmeas.analysis import stationarity as st
+from chaosmeas.datasets import reference_systems as rs
+from chaosmeas.errors import InputError
+
+
+def henon_ramp(n: int, a0: float, a1: float, seed: int) -> np.ndarray:
+    """x of the Hénon map whose parameter a drifts linearly from a0 to a1."""
+    a = np.linspace(a0, a1, n)
+    x, y = 0.1 + 0.01 * np.random.default_rng(seed).normal(), 0.0
+    for _ in range(500):
+        x, y = 1 - a0 * x * x + y, 0.3 * x
+    out = np.empty(n)
+    for i in range(n):
+        x, y = 1 - a[i] * x * x + y, 0.3 * x
+        out[i] = x
+    return out
+
+
+def lorenz_ramp(n: int, rho0: float, rho1: float, seed: int, dt=0.04, substeps=4):
+    """x of the Lorenz flow (RK4) whose rho drifts linearly from rho0 to rho1."""
+    h = dt / substeps
+    s = np.array([1.0, 1.0, 20.0]) + np.random.default_rng(seed).normal(size=3)
+
+    def f(v, rho):
+        return np.array(
+            [10 * (v[1] - v[0]), v[0] * (rho - v[2]) - v[1], v[0] * v[1] - 8 * v[2] / 3]
+        )
+
+    rho = np.concatenate([np.full(2000, rho0), np.linspace(rho0, rho1, n * substeps)])
+    out = np.empty(n)
+    for i, r in enumerate(rho):
+        k1 = f(s, r)
+        k2 = f(s + h / 2 * k1, r)
+        k3 = f(s + h / 2 * k2, r)
+        k4 = f(s + h * k3, r)
+        s = s + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        j = i - 2000
+        if j >= 0 and j % substeps == substeps - 1:
+            out[j // substeps] = s[0]
+    return out
+
+
+def test_a_noise_level_that_triples_halfway_is_flagged_at_the_half():
+    x = np.random.default_rng(0).normal(size=4000)
+    x[2000:] *= 3
+    result = st.stationarity_test(x, 3, 1, seed=0)
+    assert result.flagged and result.p_value <= 0.01
+    assert result.n_segments == 16 and result.split == 8
+    first, second = result.groups()
+    assert second[1] / first[1] == pytest.approx(3.0, rel=0.1)
+    text = result.describe()
+    assert "non-stationary" in text and "segments 1-8" in text and "9-16" in text
+    assert result.between > 0.1 > abs(result.within)
+
+
+def test_a_mean_drift_is_flagged():
+    a = rs.ar1(4000, 0.9, seed=1)
+    result = st.stationarity_test(a + np.linspace(0, 2 * a.std(), a.size), 3, 5, seed=1)
+    assert result.flagged and result.p_value <= 0.01
+    # the segment means follow the drift
+    assert np.corrcoef(result.segment_mean, np.arange(result.n_segments))[0, 1] > 0.8
+
+
+@pytest.mark.parametrize("system", ["henon", "lorenz"])
+def test_a_slow_parameter_drift_of_a_chaotic_system_is_flagged(system):
+    # Hénon a 1.3 -> 1.4; Lorenz rho 28 -> 45 over 120 time units: both stay chaotic, only
+    # the attractor moves (rho 28 -> 40 over 160 time units: p = 0.002, 0.01, 0.17 in 3
+    # seeds, i.e. the test's power on a drift of 12 in rho is about 2/3 at this length)
+    if system == "henon":
+        x, delay = henon_ramp(3000, 1.3, 1.4, 2), 1
+    else:
+        x, delay = lorenz_ramp(3000, 28.0, 45.0, 2), 4
+    result = st.stationarity_test(x, 3, delay, seed=2)
+    assert result.flagged and result.p_value <= 0.01
+    # and the same system without the drift is not
+    same = henon_ramp(3000, 1.4, 1.4, 2) if system == "henon" else lorenz_ramp(3000, 28, 28, 2)
+    assert not st.stationarity_test(same, 3, delay, seed=2).flagged
+
+
+def test_an_amplitude_modulated_sine_is_flagged():
+    # one period of a +-50 % modulation over 320 carrier periods (15 segments; over 160
+    # periods, 7 segments, p = 0.03-0.04 in 3 of 3 seeds: flagged, but barely)
+    t = np.arange(12000)
+    rng = np.random.default_rng(3)
+    x = (1 + 0.5 * np.sin(2 * np.pi * t / t.size)) * np.sin(2 * np.pi * t / 37.3)
+    x += 0.05 * rng.normal(size=t.size)
+    result = st.stationarity_test(x, 3, 9, seed=3)
+    assert result.flagged and result.p_value <= 0.01
+    # without the modulation it is stationary
+    plain = np.sin(2 * np.pi * t / 37.3) + 0.05 * rng.normal(size=t.size)
+    assert not st.stationarity_test(plain, 3, 9, seed=3).flagged
+
+
+def _binomial_tail(k: int, n: int, p: float) -> float:
+    return sum(math.comb(n, j) * p**j * (1 - p) ** (n - j) for j in range(k, n + 1))
+
+
+def test_stationary_records_are_flagged_at_no_more_than_the_nominal_rate():
+    # 20 seeds each of four stationary processes (4-16 segments) at 5 %: more than 4 of 20
+    # flags (or 11 of 80) would happen with probability < 0.003 at the nominal rate
+    assert _binomial_tail(5, 20, 0.05) < 0.003 and _binomial_tail(12, 80, 0.05) < 0.003
+    cases = {
+        "lorenz": (lambda s: rs.lorenz(4000, dt=0.04, seed=s)[:, 0], 4),
+        "henon": (lambda s: rs.henon(4000, seed=s)[:, 0], 1),
+        "ar1": (lambda s: rs.ar1(4000, 0.95, seed=s), 10),
+        "white": (lambda s: rs.white_noise(4000, seed=s), 1),
+    }
+    total = 0
+    for make, delay in cases.values():
+        flags = sum(
+            st.stationarity_test(make(500 + s), 3, delay, seed=s).flagged for s in range(20)
+        )
+        assert flags <= 4
+        total += flags
+    assert total <= 11
+
+
+def test_p_values_of_a_stationary_record_are_permutation_p_values():
+    result = st.stationarity_test(rs.white_noise(2000, seed=9), 3, 1, n_permutations=199)
+    assert result.p_value * 200 == pytest.approx(round(result.p_value * 200))
+    assert 1 / 200 <= result.p_value <= 1.0
+    np.testing.assert_allclose(result.dissimilarity, result.dissimilarity.T)
+    assert np.all(np.diag(result.dissimilarity) == 0)
+    assert result.self_prediction == pytest.approx(np.sqrt(1 + 1 / 5), rel=0.15)
+
+
+def test_long_records_use_subsamples_of_each_segment():
+    x = rs.henon(40000, seed=4)[:, 0]
+    result = st.stationarity_test(x, 3, 1, max_vectors=128, max_points=1024, seed=4)
+    assert result.parameters["vectors_per_segment"] == 128
+    assert not result.flagged
+    assert result.bounds[-1, 1] <= x.size and result.bounds[0, 0] == 0
+
+
+def test_a_short_record_is_reported_untested_and_a_bad_request_refused():
+    result = st.stationarity_test(rs.white_noise(300, seed=0), 3, 1)
+    assert result.p_value is None and result.stationary is None and not result.flagged
+    assert "too few" in result.describe()
+    assert st.plot_stationarity(result) is None
+    with pytest.raises(InputError, match="too few"):
+        st.stationarity_test(rs.white_noise(300, seed=0), 3, 1, n_segments=40)
+    with pytest.raises(InputError, match="NaN"):
+        st.stationarity_test(np.array([1.0, np.nan] * 500))
+
+
+def test_the_panel_shows_segments_and_the_matrix():
+    x = np.random.default_rng(0).normal(size=3000)
+    x[1500:] += 2.0
+    result = st.stationarity_test(x, 2, 1, seed=0)
+    fig = st.plot_stationarity(result, time_scale=1e-3, unit="m/s")
+    assert fig is not None and len(fig.axes) == 3  # segments, matrix, colour bar
+    assert "non-stationary" in fig.axes[0].get_title()
