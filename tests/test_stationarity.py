@@ -160,3 +160,26 @@ def test_the_panel_shows_segments_and_the_matrix():
     fig = st.plot_stationarity(result, time_scale=1e-3, unit="m/s")
     assert fig is not None and len(fig.axes) == 3  # segments, matrix, colour bar
     assert "non-stationary" in fig.axes[0].get_title()
+
+
+def test_the_pipeline_warns_and_withholds_the_verdict_when_the_parts_disagree():
+    import json
+
+    from chaosmeas.analysis import AnalysisConfig, analyse
+
+    config = AnalysisConfig(max_dim=6, lyapunov=False)
+    # Hénon a 1.2 -> 1.4: periodic windows in the first part, chaos in the second
+    drifting = analyse(henon_ramp(8000, 1.2, 1.4, 0), config=config)
+    assert drifting.stationarity.flagged
+    assert any("non-stationary" in w and "segments 1-" in w for w in drifting.warnings)
+    assert drifting.verdict.label == "undetermined"
+    assert "parts disagree" in drifting.verdict.reasons[-1]
+    assert len(drifting.parts) == 2 and drifting.parts[0][4] == drifting.parts[1][3]
+    entry = json.loads(json.dumps(drifting.to_dict(), allow_nan=False))["stationarity"]
+    assert entry["tested"] and not entry["stationary"] and len(entry["parts"]) == 2
+    assert len(entry["segment_std"]) == entry["n_segments"]
+    # the same map at a fixed a: tested, stationary, no warning, the verdict stands
+    steady = analyse(rs.henon(8000, seed=1)[:, 0], config=config)
+    assert steady.stationarity.p_value is not None and not steady.stationarity.flagged
+    assert not any("stationary" in w for w in steady.warnings)
+    assert steady.parts == ()

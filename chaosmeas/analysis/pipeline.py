@@ -24,6 +24,7 @@ from chaosmeas.analysis.delay import DelayEstimate, estimate_delay
 from chaosmeas.analysis.dimension import DimensionEstimate, ScalingRegion, correlation_dimension
 from chaosmeas.analysis.lyapunov import LyapunovEstimate, largest_lyapunov
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
+from chaosmeas.analysis.stationarity import StationarityTest, stationarity_test
 from chaosmeas.analysis.surrogates import SurrogateTest, surrogate_test
 from chaosmeas.analysis.verdict import Verdict, VerdictRules, decide, needs_surrogates
 from chaosmeas.errors import InputError
@@ -74,6 +75,9 @@ class AnalysisConfig:
     rules: VerdictRules = field(default_factory=VerdictRules)
     lyapunov: bool = True
     lyapunov_max_samples: int = 20000
+    # segments compared (analysis/stationarity.py); a flagged record is split at the
+    # segments' best split and both parts analysed (_stationarity_check)
+    stationarity: bool = True
 
 
 @dataclass(frozen=True)
@@ -92,6 +96,9 @@ class Analysis:
     warnings: tuple[str, ...]
     timings: dict[str, float]
     lyapunov: LyapunovEstimate | None = None
+    stationarity: StationarityTest | None = None
+    # (label, D2, uncertainty, first sample, stop sample) of the two parts of a flagged record
+    parts: tuple[tuple, ...] = ()
 
     def _repr_html_(self) -> str:  # Jupyter: the verdict card and the decisive panel
         from chaosmeas.analysis.report import notebook_html
@@ -156,6 +163,7 @@ class Analysis:
                 "frequency_unit": "Hz" if rate else "cycles/sample",
             },
             "lyapunov": _lyapunov_dict(self.lyapunov, rate),
+            "stationarity": _stationarity_dict(self.stationarity, self.parts),
             "reasons": list(self.verdict.reasons),
             "warnings": list(self.warnings),
             "timings_s": {k: float(v) for k, v in self.timings.items()},
@@ -169,6 +177,30 @@ def _lyapunov_dict(estimate: LyapunovEstimate | None, rate: float | None) -> dic
     if estimate is None:
         return {"value": None, "uncertainty": None, "unit": "1/s" if rate else "1/sample"}
     return estimate.as_dict()
+
+
+def _stationarity_dict(test: StationarityTest | None, parts: tuple) -> dict:
+    """The ``stationarity`` entry: the segment test and, when flagged, its two parts."""
+    if test is None or test.p_value is None:
+        return {"tested": False, "reason": test.reason if test else "not run"}
+    return {
+        "tested": True,
+        "stationary": bool(test.stationary),
+        "p_value": test.p_value,
+        "statistic": test.statistic,
+        "n_segments": int(test.n_segments),
+        "segment_bounds": [[int(a), int(b)] for a, b in test.bounds],
+        "segment_mean": _floats(test.segment_mean),
+        "segment_std": _floats(test.segment_std),
+        "segment_distance": _floats(test.segment_distance),
+        "split_segment": int(test.split),
+        "between": test.between,
+        "within": test.within,
+        "parts": [
+            {"verdict": label, "d2": d2, "uncertainty": u, "start": int(a), "stop": int(b)}
+            for label, d2, u, a, b in parts
+        ],
+    }
 
 
 def _floats(values) -> list:
@@ -352,6 +384,16 @@ def analyse(
             ),
         )
     tick("verdict", start)
+
+    # 5d. stationarity (Schreiber 1997; analysis/stationarity.py)
+    start = time.perf_counter()
+    test_st, parts = None, ()
+    if config.stationarity:
+        test_st = stationarity_test(x, 3, tau, theiler=theiler, seed=config.seed)
+        if test_st.flagged:
+            warnings.append(test_st.describe())
+            verdict, parts = _stationarity_check(x, rate, config, test_st, verdict)
+    tick("stationarity", start)
     report("verdict", 1.0)
     return Analysis(
         n_samples=int(x.size),
@@ -366,7 +408,56 @@ def analyse(
         warnings=tuple(warnings),
         timings=timings,
         lyapunov=lyapunov,
+        stationarity=test_st,
+        parts=parts,
     )
+
+
+# ---------------------------------------------------------------------------------------
+# RULE (owned here until verdict.decide takes it): a non-stationary record is
+# "undetermined" when its two parts, split where the segments differ most, disagree about
+# the verdict (both definite: regular, chaotic or noise, and different) or about D2 beyond
+# 2 combined standard uncertainties. A part that is itself undetermined (often: too short)
+# says nothing against the whole; parts that agree keep the verdict (with a reason saying
+# so); parts too short to analyse keep it too. The warning of the test is given always.
+
+
+def _stationarity_check(x, rate, config, test: StationarityTest, verdict):
+    """(verdict, parts) after analysing both parts of a flagged record (RULE above)."""
+    cut = int(0.5 * (test.bounds[test.split - 1, 1] + test.bounds[test.split, 0]))
+    sub = replace(config, stationarity=False, lyapunov=False)
+    parts = []
+    for a, b in ((0, cut), (cut, x.size)):
+        try:
+            part = analyse(x[a:b], rate, sub)
+        except InputError:
+            return verdict, ()
+        d = part.dimension
+        parts.append((part.verdict.label, d.value, d.uncertainty, a, b))
+    (la, da, ua, *_), (lb, db, ub, *_) = parts
+    what = None
+    if la != lb and "undetermined" not in (la, lb):
+        what = f"the verdict ({la} before sample {cut}, {lb} after)"
+    elif la == lb and da is not None and db is not None:
+        sigma = math.hypot(ua or 0.0, ub or 0.0)
+        if abs(da - db) > 2 * sigma:
+            what = (
+                f"D2 ({da:.3g} +- {ua or 0:.2g} before sample {cut}, "
+                f"{db:.3g} +- {ub or 0:.2g} after)"
+            )
+    if what is None:
+        reason = (
+            f"the record is non-stationary (p = {test.p_value:.3g}), but its two parts split "
+            f"at sample {cut} do not contradict it ({la}, {lb}"
+            + (f", D2 {da:.3g} and {db:.3g}" if da is not None and db is not None else "")
+            + ")"
+        )
+        return replace(verdict, reasons=(*verdict.reasons, reason)), tuple(parts)
+    reason = (
+        f"undetermined: the record is non-stationary (p = {test.p_value:.3g}) and its two "
+        f"parts disagree about {what}; the whole record gave {verdict.label}"
+    )
+    return Verdict("undetermined", (*verdict.reasons, reason)), tuple(parts)
 
 
 def _correlation_sums(x, tau, theiler, config: AnalysisConfig, progress) -> CorrelationSum:

@@ -32,6 +32,13 @@ of every segment from every other as a measure of their dynamical similarity):
    Mantel correlation is at least the observed one (a permutation test; exact under
    exchangeability). A stationary record is therefore flagged at the nominal rate.
 
+Measured (N = 4000, 40 seeds, 5 %): stationary Lorenz x (dt = 0.04), Hénon x, AR(1)
+phi = 0.95 and white noise flagged 3, 3, 0 and 2 times. The null rests on segments
+longer than the record's slowest correlation: narrow-band linear noise whose envelope
+wanders slowly is flagged too often (phase-randomised Rössler x, dt = 0.2: 3 of 20 at
+N = 5000, 8 segments; 6 of 20 at N = 2*10^4, 16 segments), and so are regular records
+with beats slower than a segment (the beam and plate files of data_synthetic/).
+
 Why not the distributions alone: a kernel two-sample distance of the segments' delay
 vectors (Kantz, Phys. Rev. E 49, 5091 (1994), cross-correlation sums) in the same test
 missed a Lorenz flow whose rho drifts from 28 to 40 over 160 time units (1 of 5 seeds at
@@ -198,10 +205,8 @@ def stationarity_test(
     if theiler < 0 or k < 1:
         raise InputError(f"need theiler >= 0 and neighbours >= 1, got {theiler}, {k}")
     gap = (dimension - 1) * delay + theiler
-    spread = x.std()
-    z = (x - x.mean()) / (spread if spread > 0 else 1.0)
-    vectors = delay_embed(z, dimension, delay)[:-delay]  # vectors with a future one delay on
-    future = z[dimension * delay :]
+    vectors = delay_embed(x, dimension, delay)[:-delay]  # vectors with a future one delay on
+    future = x[dimension * delay :]
     n_vec = vectors.shape[0]
     s = _default_segments(n_vec, delay, gap) if n_segments is None else int(n_segments)
     params = {"dimension": dimension, "delay": delay, "theiler": theiler, "gap": gap}
@@ -217,15 +222,24 @@ def stationarity_test(
         return _untested(reason, alpha, params)
     rng = np.random.default_rng(seed)
     bounds = segment_bounds(n_vec, s, gap)
+    sample_bounds = np.stack([bounds[:, 0], bounds[:, 1] + dimension * delay], axis=1)
+    seg_mean = np.array([x[a:b].mean() for a, b in sample_bounds])
+    seg_std = np.array([x[a:b].std() for a, b in sample_bounds])
+    # standardise only what is used (no full-length copy of a long record)
+    centre = float(seg_mean.mean())
+    spread = float(np.sqrt(np.mean(seg_std**2 + (seg_mean - centre) ** 2))) or 1.0
     database, queries = [], []  # record indices; queries are positions in the database
     for a, b in bounds:
-        idx = np.arange(a, b)
-        base = idx if idx.size <= max_points else np.sort(rng.choice(idx, max_points, False))
+        length = int(b - a)
+        if length <= max_points:
+            base = np.arange(a, b)
+        else:
+            base = a + np.sort(rng.choice(length, size=int(max_points), replace=False))
         database.append(base)
         queries.append(np.sort(rng.choice(base.size, min(base.size, max_vectors), False)))
     gamma = np.empty((s, s))
     for i, base in enumerate(database):
-        points = np.ascontiguousarray(vectors[base])
+        points = (vectors[base] - centre) / spread
         tree = neighbour_tree(points)
         for j, q in enumerate(queries):
             if i == j:
@@ -233,19 +247,18 @@ def stationarity_test(
                     points, k, theiler=theiler, queries=q, tree=tree, times=base
                 )
             else:
-                found = nearest_in(points, vectors[database[j][q]], k, tree=tree)
+                query_points = (vectors[database[j][q]] - centre) / spread
+                found = nearest_in(points, query_points, k, tree=tree)
             ok = found.indices >= 0
             futures = np.where(ok, future[base[np.maximum(found.indices, 0)]], 0.0)
             prediction = futures.sum(axis=1) / np.maximum(ok.sum(axis=1), 1)
-            gamma[i, j] = np.sqrt(np.mean((future[database[j][q]] - prediction) ** 2))
+            error = (future[database[j][q]] - prediction) / spread
+            gamma[i, j] = np.sqrt(np.mean(error**2))
     diag = np.diag(gamma)
     dissimilarity = gamma + gamma.T - diag[:, None] - diag[None, :]
     np.fill_diagonal(dissimilarity, 0.0)
     statistic, p_value = _mantel(dissimilarity, n_permutations, rng)
     split, between, within = _best_split(dissimilarity)
-    sample_bounds = np.stack([bounds[:, 0], bounds[:, 1] + dimension * delay], axis=1)
-    seg_mean = np.array([x[a:b].mean() for a, b in sample_bounds])
-    seg_std = np.array([x[a:b].std() for a, b in sample_bounds])
     params["vectors_per_segment"] = int(min(q.size for q in queries))
     params["neighbours"] = k
     return StationarityTest(
