@@ -168,8 +168,10 @@ def test_the_pipeline_warns_and_withholds_the_verdict_when_the_parts_disagree():
     from chaosmeas.analysis import AnalysisConfig, analyse
 
     config = AnalysisConfig(max_dim=6, lyapunov=False)
-    # Hénon a 1.2 -> 1.4: periodic windows in the first part, chaos in the second
-    drifting = analyse(henon_ramp(8000, 1.2, 1.4, 0), config=config)
+    # Hénon a 1.0 -> 1.4: a periodic orbit in the first part, chaos in the second (the
+    # whole record alone says chaotic; a 1.2 -> 1.4 gives two chaotic parts with D2
+    # 1.06 +- 0.05 and 1.23 +- 0.08, within 2 combined sigma: the verdict stands)
+    drifting = analyse(henon_ramp(8000, 1.0, 1.4, 0), config=config)
     assert drifting.stationarity.flagged
     assert any("non-stationary" in w and "segments 1-" in w for w in drifting.warnings)
     assert drifting.verdict.label == "undetermined"
