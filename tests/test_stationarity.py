@@ -185,3 +185,20 @@ def test_the_pipeline_warns_and_withholds_the_verdict_when_the_parts_disagree():
     assert steady.stationarity.p_value is not None and not steady.stationarity.flagged
     assert not any("stationary" in w for w in steady.warnings)
     assert steady.parts == ()
+
+    # the report's stationarity panel: drawn for a tested record, the split marked only
+    # when it is flagged
+    from chaosmeas.analysis.figures import stationarity_panel
+    from chaosmeas.io import Series
+
+    record = Series(values=np.zeros(8000), sampling_rate=None, unit=None)
+    flagged = stationarity_panel(drifting, record)
+    assert flagged is not None and "non-stationary" in flagged.axes[0].get_title()
+
+    def split_lines(figure):
+        return [ln for ln in figure.axes[0].lines if "differ most" in ln.get_label()]
+
+    assert len(split_lines(flagged)) == 1
+    quiet = stationarity_panel(steady, record)
+    assert quiet is not None and "no sign" in quiet.axes[0].get_title()
+    assert split_lines(quiet) == []

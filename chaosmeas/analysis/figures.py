@@ -390,6 +390,34 @@ def surrogates_panel(analysis, series: Series):
     return figure
 
 
+def stationarity_panel(analysis, series: Series):
+    """Each segment's mean +- standard deviation against its time, the split where the
+    segments differ most, and the test's p (cross-prediction errors between segments,
+    Schreiber 1997: :mod:`chaosmeas.analysis.stationarity`); None when it did not run."""
+    test = getattr(analysis, "stationarity", None)
+    if test is None or test.p_value is None:
+        return None
+    figure, ax = _figure()
+    bounds = np.asarray(test.bounds, dtype=float)
+    rate = series.sampling_rate
+    if rate:
+        factor, unit = time_scale(float(bounds[-1, 1]) / rate)
+        scale, label = factor / rate, f"t [{unit}]"
+    else:
+        scale, label = 1.0, "sample number"
+    ax.errorbar(bounds.mean(axis=1) * scale, test.segment_mean, yerr=test.segment_std,
+                fmt="o", capsize=3, label="segment mean ± std")  # fmt: skip
+    if test.flagged and test.split:
+        split = 0.5 * (bounds[test.split - 1, 1] + bounds[test.split, 0]) * scale
+        ax.axvline(split, color="C3", ls="--", label="where the segments differ most")
+    state = "non-stationary" if test.flagged else "no sign of non-stationarity"
+    ax.set_title(f"{state}: p = {number(test.p_value, 2)} ({test.n_segments} segments)",
+                 fontsize=8)  # fmt: skip
+    ax.set(xlabel=label, ylabel=_signal_label(series, "segment mean and std"))
+    ax.legend(fontsize=8)
+    return figure
+
+
 def _colours(n: int):
     from matplotlib import colormaps
 
@@ -419,6 +447,9 @@ PANELS = (
           "the largest Lyapunov exponent", "details", divergence_panel),
     Panel("surrogates.png", "Surrogate test: the data's statistic against the surrogates'",
           "details", surrogates_panel),
+    Panel("stationarity.png", "Stationarity: the record's segments compared (non-stationary "
+          "when distant segments predict each other worse than neighbours do)", "details",
+          stationarity_panel),
 )  # fmt: skip
 
 
