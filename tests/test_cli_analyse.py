@@ -296,3 +296,16 @@ def test_progress_bar_only_on_a_terminal(files, capsys, monkeypatch):
     assert "correlation" in err and "100%" in err  # the bar names the stages it runs
     code, out, err = run([*argv, "--quiet"], capsys)
     assert code == 0 and out == "" and err == ""
+
+
+def test_kind_and_stationarity_options_reach_the_analysis(files, tmp_path, capsys):
+    # the Hénon x record as the map it is, stated on the command line; stationarity skipped
+    path = tmp_path / "k.json"
+    argv = ["analyse-file", str(files["small"]), "--kind", "map", "--no-stationarity",
+            "--json", str(path), "--quiet"]  # fmt: skip
+    code, _, _ = run(argv, capsys)
+    assert code == 0
+    data = json.loads(path.read_text())
+    assert data["kind"]["kind"] == "map" and data["kind"]["source"] == "given"
+    assert data["delay"]["samples"] == 1
+    assert data["stationarity"] is None or not data["stationarity"].get("tested", False)

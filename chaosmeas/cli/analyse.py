@@ -74,6 +74,23 @@ def register(subparsers) -> None:
     method.add_argument("--norm", choices=("max", "euclidean"), default="max")
     method.add_argument("--seed", type=int, default=0, help="seed of the surrogates (default 0)")
     method.add_argument(
+        "--kind",
+        choices=("flow", "map"),
+        help="record kind: samples of a flow, or section/stroboscopic/map values (default: "
+        "what the file states in a '# chaosmeas-kind:' line, else told from the data)",
+    )
+    method.add_argument(
+        "--denoise",
+        choices=("projective", "simple"),
+        help="nonlinear noise reduction before the analysis (locally projective, Grassberger "
+        "et al. 1993, or simple, Schreiber 1993); the surrogates are denoised the same way",
+    )
+    method.add_argument(
+        "--no-stationarity",
+        action="store_true",
+        help="skip the stationarity test (segments of the record compared)",
+    )
+    method.add_argument(
         "--preset",
         choices=PRESET_NAMES,
         help="accuracy/time trade measured in docs/accuracy_vs_time.md (no preset = default; "
@@ -120,6 +137,9 @@ def analysis_config(args: argparse.Namespace):
         theiler=args.theiler,
         norm=args.norm,
         seed=args.seed,
+        kind=args.kind,
+        denoise=args.denoise,
+        stationarity=not args.no_stationarity,
     )
 
 
