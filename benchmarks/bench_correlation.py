@@ -2,6 +2,12 @@
 
     python benchmarks/bench_correlation.py          # full table (~10-20 min on 2 cores)
     python benchmarks/bench_correlation.py --quick  # small cases only
+    python benchmarks/bench_correlation.py --fixed-mass  # whole-record sums vs all pairs
+
+``--fixed-mass`` measures :func:`chaosmeas.analysis.correlation.fixed_mass_correlation_sum`
+(TISEAN d2's strategy: every vector a partner, reference points until a target number
+of pairs per radius) beside the exact all-pairs sums on the same record and radii, and
+the D2 each gives; the table goes to benchmarks/results/bench_correlation_fixed_mass.txt.
 
 Every measurement runs in a fresh child process (``--case ...``), so its peak memory is
 its own: ``rss_MB`` is the growth of the resident set during the computation (peak RSS
@@ -30,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results" / "bench_correlation.txt"
+RESULTS_FM = RESULTS.with_name("bench_correlation_fixed_mass.txt")
 DIMS = range(1, 11)
 N_RADII = 100
 TIMEOUT_S = 240
@@ -119,13 +126,18 @@ def nolds_measures():
 
 def run_case(system: str, n: int, method: str, cap: str) -> dict:
     """One measurement, in this (child) process."""
-    from chaosmeas.analysis.correlation import correlation_sum, default_theiler
+    from chaosmeas.analysis.correlation import (
+        correlation_sum,
+        default_theiler,
+        fixed_mass_correlation_sum,
+    )
 
     x, delay = series(system, n)
     theiler = default_theiler(delay)
     radii = radii_for(x, delay, cap)
     # warm-up: load compiled kernels (and the tree libraries) outside the clock
     correlation_sum(x[:300], DIMS, 1, radii=radii, theiler=theiler)
+    fixed_mass_correlation_sum(x[:300], DIMS, 1, radii=radii, theiler=theiler)
     measures = nolds_measures() if method == "nolds" else None
     rss0 = _rss_mb()
     tracemalloc.start()
@@ -134,6 +146,15 @@ def run_case(system: str, n: int, method: str, cap: str) -> dict:
     if method == "chaosmeas":
         cs = correlation_sum(x, DIMS, delay, radii=radii, theiler=theiler)
         counts = cs.counts
+    elif method.startswith("fm"):
+        # fm<pairs>[r<min references>]: fixed-mass sums with that target
+        target, _, refs = method[2:].partition("r")
+        cs = fixed_mass_correlation_sum(
+            x, DIMS, delay, radii=radii, theiler=theiler, target_pairs=int(target),
+            min_references=int(refs) if refs else 1000, seed=0,
+        )  # fmt: skip
+        counts = None
+        result["n_reference"] = cs.n_reference
     elif method in ("ckdtree", "sklearn"):
         counts = _tree_counts(x, delay, radii, theiler, method)
     elif method == "nolds":
@@ -156,7 +177,7 @@ def run_case(system: str, n: int, method: str, cap: str) -> dict:
         )
         result["exact"] = bool(np.array_equal(counts, reference))
         result["pairs_counted"] = int(counts[0, -1])
-    if method == "chaosmeas" and cap == "all":
+    if (method == "chaosmeas" or method.startswith("fm")) and cap == "all":
         from chaosmeas.analysis.dimension import correlation_dimension
 
         est = correlation_dimension(cs)
@@ -189,10 +210,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small cases only")
     parser.add_argument("--case", nargs=4, metavar=("SYSTEM", "N", "METHOD", "CAP"))
+    parser.add_argument("--fixed-mass", action="store_true", help="fixed-mass vs all pairs")
     args = parser.parse_args()
     if args.case:
         system, n, method, cap = args.case
         print(json.dumps(run_case(system, int(n), method, cap)))
+        return
+    if args.fixed_mass:
+        fixed_mass_table()
         return
 
     timing_cases = [
@@ -271,6 +296,53 @@ def main() -> None:
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text("\n".join(lines) + "\n")
     print(f"\nwritten to {RESULTS}")
+
+
+def fixed_mass_table() -> None:
+    """Fixed-mass sums against exact all-pairs sums: time, memory and D2, one run."""
+    lines = [
+        "Fixed-mass correlation sums (every vector a partner; reference points added per",
+        "block of 8 radii until the target pairs at m = 10) vs exact all-pairs counting;",
+        "m = 1..10, 100 radii up to the diameter, max norm, W = 2T, seed 0",
+        f"machine: {os.cpu_count()} cores; load average at start "
+        f"{' '.join(f'{v:.1f}' for v in os.getloadavg())} (shared: times are upper bounds)",
+        "",
+        f"{'system':8} {'N':>9} {'method':12} {'wall_s':>8} {'cpu_s':>8} {'rss_MB':>7} "
+        f"{'refs':>6} {'D2':>7} {'+-':>6} {'|D2 - exact|':>12}",
+    ]
+    print("\n".join(lines), flush=True)
+    cases = [
+        ("henon", 50_000, ("chaosmeas", "fm1000r300", "fm5000", "fm20000")),
+        ("lorenz", 20_000, ("chaosmeas", "fm1000r300", "fm5000")),
+        ("henon", 1_000_000, ("fm5000",)),
+        ("henon", 10_000_000, ("fm5000",)),
+    ]
+    for system, n, methods in cases:
+        exact_d2 = None
+        for method in methods:
+            r = spawn(system, n, method, "all", timeout=900)
+            if r.get("timeout") or r.get("error"):
+                line = f"{system:8} {n:>9} {method:12} failed {r.get('error', 'timeout')!r}"
+            else:
+                if method == "chaosmeas":
+                    exact_d2 = r.get("d2")
+                diff = (
+                    abs(r["d2"] - exact_d2)
+                    if exact_d2 is not None and r.get("d2") is not None
+                    else None
+                )
+                name = "all pairs" if method == "chaosmeas" else method
+                line = (
+                    f"{system:8} {n:>9} {name:12} {r['wall_s']:8.2f} {r['cpu_s']:8.2f} "
+                    f"{r['rss_MB']:7.0f} {_fmt(r.get('n_reference', ''), '6d'):>6} "
+                    f"{_fmt(r.get('d2'), '7.4f'):>7} {_fmt(r.get('d2_pm'), '6.3f'):>6} "
+                    f"{_fmt(diff, '12.4f'):>12}"
+                )
+            print(line, flush=True)
+            lines.append(line)
+    RESULTS_FM.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS_FM.write_text("\n".join(lines) + "\n")
+    print(f"\nwritten to {RESULTS_FM}")
 
 
 if __name__ == "__main__":

@@ -9,17 +9,15 @@ the measured ones (CPU seconds on the benchmark machine; see the doc for the tab
 Analysis (``chaosmeas analyse-file --preset``), errors |D2 - reference| for the Hénon map
 (1.22) and the Lorenz flow (2.05), mean of 2 seeds:
 
-* ``fast``: at most 10^4 samples, 50 radii, 300 reference points above the exact-count
-  radius, 19 surrogates. At N = 10^4: Hénon 0.008, Lorenz 0.022 in 1-2 CPU s; the rank
-  test can only reach p = 0.05.
-* ``default`` (= the pipeline's own defaults): pair counts on the first 2*10^4 samples,
-  100 radii, 300 reference points above the exact-count radius, 19 surrogates. The D2
-  error is bias-dominated above N ~ 10^4 (Hénon 0.006 at 3*10^4) while the cost grows
-  ~N^2 (0.96 -> 8.8 CPU s from 10^4 to 3*10^4 for Hénon), hence the cap;
-  radii and reference points are flat (n_radii 50..200 and n_reference 100..all change
-  the error by < 0.01 at N = 5000).
-* ``accurate``: all samples (up to 2*10^6), 200 radii, all pairs counted exactly, 99
-  surrogates (p down to 0.01). Same D2 to within the scatter, at a multiple of the cost.
+* ``fast``: at most 10^4 samples, 50 radii, fixed-mass correlation sums with 1000 pairs
+  per radius (TISEAN d2's default) and at least 300 reference points, 19 surrogates; the
+  rank test can only reach p = 0.05.
+* ``default`` (= the pipeline's own defaults): every delay vector of the record is a
+  partner, reference points are added until 5000 pairs per radius (at least 1000), 100
+  radii, 19 surrogates. Hénon, N = 2*10^4, four seeds: D2 within 0.005 of the all-pairs
+  value (1000 pairs and 300 reference points: within 0.03).
+* ``accurate``: exact all-pairs counts (O(N^2)) on the first 3*10^4 samples, 200 radii, 99
+  surrogates (p down to 0.01): the oracle the fixed-mass sums are checked against.
 
 Simulation (``chaosmeas simulate/bifurcation --preset``): the event-driven engine's error
 in the Poincaré points of model A over 100 forcing periods (locked orbits eta = 1.5, 2.3;
@@ -80,35 +78,38 @@ ANALYSIS_PRESETS: Mapping[str, Preset] = MappingProxyType(
             "fast",
             {
                 "n_radii": 50,
-                "n_reference": 300,
+                "pairs_per_radius": 1000,
+                "min_references": 300,
                 "n_surrogates": 19,
-                "max_correlation_samples": 10_000,
+                "max_correlation_samples": None,
             },
-            "first 10^4 samples, 50 radii, 19 surrogates: D2 within ~0.03, 1-2 CPU s",
+            "first 10^4 samples, 50 radii, 1000 pairs per radius (TISEAN d2's default), 19 "
+            "surrogates: D2 within ~0.03",
             max_samples=10_000,
         ),
         "default": Preset(
             "default",
             {
                 "n_radii": 100,
-                "n_reference": 300,
+                "pairs_per_radius": 5000,
+                "min_references": 1000,
                 "n_surrogates": 19,
-                "max_correlation_samples": 20_000,
+                "max_correlation_samples": None,
             },
-            "the pipeline's defaults (pair counts on the first 2*10^4 samples, 100 radii, 19 "
-            "surrogates): D2 within ~0.01 (Hénon) / ~0.03 (Lorenz), ~3-5 CPU s",
+            "the pipeline's defaults (every sample a partner, 5000 pairs per radius, 100 "
+            "radii, 19 surrogates): D2 within ~0.01 of the all-pairs value",
             max_samples=None,
         ),
         "accurate": Preset(
             "accurate",
             {
                 "n_radii": 200,
-                "n_reference": None,
+                "pairs_per_radius": None,
                 "n_surrogates": 99,
-                "max_correlation_samples": 2_000_000,
+                "max_correlation_samples": 30_000,
             },
-            "all samples, 200 radii, exact pair counts, 99 surrogates: no better D2 measured, "
-            "several times the cost; p down to 0.01",
+            "exact all-pairs counts on the first 3*10^4 samples (O(N^2)), 200 radii, 99 "
+            "surrogates: p down to 0.01, tens of CPU s",
             max_samples=None,
         ),
     }

@@ -2,6 +2,7 @@
 dimensions with default settings, and a verdict that never calls linear noise chaotic."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -147,3 +148,31 @@ def test_long_records_are_capped_for_the_pair_counts_and_say_so():
     assert a.n_samples == 6000
     assert a.correlation.n_vectors <= 3000
     assert any("first 3000 of 6000" in w for w in a.warnings)
+
+
+def _advised(message: str, option: str) -> int:
+    return int(re.search(rf"{option} (\d+) \(the largest", message).group(1))
+
+
+def test_short_record_advice_names_options_that_work():
+    quick = dict(surrogates="never", lyapunov=False)
+    x = rs.henon(700)[:, 0]
+    with pytest.raises(InputError) as refused:
+        analyse(x, config=AnalysisConfig(delay=50))
+    m, t = _advised(str(refused.value), "--max-dim"), _advised(str(refused.value), "--delay")
+    assert analyse(x, config=AnalysisConfig(delay=50, max_dim=m, **quick)).n_samples == 700
+    assert analyse(x, config=AnalysisConfig(delay=t, **quick)).n_samples == 700
+    # and they are the largest that fit
+    for config in (AnalysisConfig(delay=50, max_dim=m + 1), AnalysisConfig(delay=t + 1)):
+        with pytest.raises(InputError, match="the largest that fits"):
+            analyse(x, config=config)
+    # 200 samples: nothing fits; the shortest record named is accepted, one less is not
+    with pytest.raises(InputError, match="no embedding fits") as refused:
+        analyse(rs.henon(200)[:, 0])
+    shortest = int(re.search(r"analysable is (\d+) samples", str(refused.value)).group(1))
+    config = AnalysisConfig(max_dim=2, delay=1, **quick)
+    assert analyse(rs.henon(shortest)[:, 0], config=config).n_samples == shortest
+    with pytest.raises(InputError):
+        analyse(rs.henon(shortest - 1)[:, 0], config=config)
+    with pytest.raises(InputError, match="--max-dim"):
+        analyse(x, config=AnalysisConfig(max_dim=1))

@@ -12,6 +12,7 @@ from chaosmeas.analysis.correlation import (
     admissible_pairs,
     correlation_sum,
     default_radii,
+    fixed_mass_correlation_sum,
 )
 from chaosmeas.errors import InputError
 
@@ -151,7 +152,7 @@ def test_progress_reports_increasing_fractions():
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"x": [0.0, np.nan] * 50}, "non-finite"),
+        ({"x": [0.0, np.nan] * 50}, "NaN or infinite"),
         ({"x": np.arange(30.0), "dimensions": [10], "delay": 3}, "at least .* 35 samples"),
         ({"radii": [0.1, 0.1, 0.3]}, "increasing"),
         ({"radii": [0.0, 0.3]}, "positive"),
@@ -172,3 +173,61 @@ def test_default_radii_positive_for_quantised_data():
     x = np.repeat(np.arange(5.0), 40)  # long runs: nearest neighbours at distance 0
     r = default_radii(x, 20, dimension=2, delay=1)
     assert r[0] > 0 and np.all(np.diff(r) > 0)
+
+
+def _henon(n, seed=0):
+    from chaosmeas.datasets import reference_systems
+
+    return reference_systems.henon(n, seed=seed)[:, 0]
+
+
+@pytest.mark.parametrize("norm", ["max", "euclidean"])
+def test_fixed_mass_with_every_reference_is_the_all_pairs_sum(norm):
+    # a target no radius can reach uses every vector as a reference point: the ordered
+    # pairs are each unordered pair twice, so C equals the exact C to rounding
+    x = _henon(600, seed=2)
+    radii = np.geomspace(0.01, 2.0, 17)
+    fm = fixed_mass_correlation_sum(
+        x, range(1, 5), 2, radii=radii, theiler=3, norm=norm, target_pairs=10**9, block=5
+    )
+    exact = brute_force_counts(x, range(1, 5), 2, radii, 3, norm)
+    assert fm.method == "fixed_mass"
+    assert np.all(fm.references == fm.n_vectors)
+    assert np.array_equal(fm.counts, exact)
+    assert np.array_equal(fm.support, 2 * exact)
+
+
+def test_fixed_mass_is_unbiased_within_its_errors():
+    x = _henon(4000, seed=3)
+    radii = np.geomspace(0.005, 1.0, 24)
+    exact = correlation_sum(x, range(1, 7), 1, radii=radii, theiler=2)
+    runs = [
+        fixed_mass_correlation_sum(
+            x, range(1, 7), 1, radii=radii, theiler=2, target_pairs=300, min_references=30,
+            seed=seed,
+        )
+        for seed in range(6)
+    ]  # fmt: skip
+    for fm in runs:
+        assert fm.n_reference < fm.n_vectors  # it really subsampled
+        assert np.all(fm.errors >= fm.C / np.sqrt(np.maximum(fm.support, 1)) - 1e-15)
+        z = (fm.C - exact.C) / fm.errors
+        # standard errors that mean something: few beyond 3 sigma, none beyond 6
+        assert np.mean(np.abs(z) > 3) < 0.05
+        assert np.all(np.abs(z) < 6)
+    # and the target was met wherever the record allowed it
+    fm = runs[0]
+    short = fm.support[-1] < 300
+    assert np.all(fm.references[short] == fm.n_vectors)
+
+
+def test_fixed_mass_reaches_the_target_with_few_references_at_large_radii():
+    x = _henon(20000, seed=4)
+    radii = np.geomspace(0.002, 1.0, 16)
+    fm = fixed_mass_correlation_sum(
+        x, range(1, 6), 1, radii=radii, target_pairs=2000, min_references=40, seed=0
+    )
+    # C grows with r, so the reference points needed fall with it
+    assert np.all(np.diff(fm.references) <= 0)
+    assert fm.references[-1] < fm.references[0]
+    assert np.all(fm.support[-1][fm.references < fm.n_vectors] >= 2000)

@@ -26,19 +26,19 @@ def test_analysis_presets_spend_more_from_fast_to_accurate():
     for cheap, dear in itertools.pairwise(p):
         assert _cap(cheap.max_samples) <= _cap(dear.max_samples)
         assert cheap.settings["n_radii"] <= dear.settings["n_radii"]
-        assert _cap(cheap.settings["n_reference"]) <= _cap(dear.settings["n_reference"])
+        # more pairs per radius (None: every pair, exactly)
+        assert _cap(cheap.settings["pairs_per_radius"]) <= _cap(dear.settings["pairs_per_radius"])
         assert cheap.settings["n_surrogates"] <= dear.settings["n_surrogates"]
-        assert cheap.settings["max_correlation_samples"] <= dear.settings["max_correlation_samples"]
         # strictly more somewhere, or the two presets would be one
         assert (
             _cap(cheap.max_samples),
             cheap.settings["n_radii"],
-            _cap(cheap.settings["n_reference"]),
+            _cap(cheap.settings["pairs_per_radius"]),
             cheap.settings["n_surrogates"],
         ) != (
             _cap(dear.max_samples),
             dear.settings["n_radii"],
-            _cap(dear.settings["n_reference"]),
+            _cap(dear.settings["pairs_per_radius"]),
             dear.settings["n_surrogates"],
         )
 
@@ -116,13 +116,13 @@ def test_analyse_file_preset_reaches_analyse(tmp_path, monkeypatch):
     config = seen["config"]
     assert config.max_dim == 6
     assert config.n_radii == fast.settings["n_radii"]
-    assert config.n_reference == fast.settings["n_reference"]
+    assert config.pairs_per_radius == fast.settings["pairs_per_radius"]
     assert config.n_surrogates == fast.settings["n_surrogates"]
     # the fast preset reads only the first max_samples samples
     assert seen["n"] == min(12_000, fast.max_samples)
 
     assert main(["analyse-file", str(path), "--quiet", "--preset", "accurate"]) == 2
-    assert seen["config"].n_reference is None
+    assert seen["config"].pairs_per_radius is None
     assert seen["n"] == 12_000
 
     # an explicit --max-samples wins over the preset's cap

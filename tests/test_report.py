@@ -225,8 +225,13 @@ def test_fields_a_later_pipeline_adds_are_shown(case, tmp_path):
         "Extended", [("noise_level", float, 0.0), ("stride", int, 1)], bases=(type(analysis),),
         frozen=True,
     )  # fmt: skip
-    fields = {f.name: getattr(analysis, f.name) for f in dataclasses.fields(analysis)}
-    extended = Extended(**fields, noise_level=0.02, stride=3)
+    added = {"noise_level": 0.02, "stride": 3}
+    fields = {
+        f.name: getattr(analysis, f.name)
+        for f in dataclasses.fields(analysis)
+        if f.name not in added  # the pipeline may already carry them
+    }
+    extended = Extended(**fields, **added)
     ax = figures.local_slopes_panel(extended, series).axes[0]
     (noise,) = [line for line in ax.lines if line.get_label() == "noise level"]
     assert noise.get_xdata()[0] == pytest.approx(0.02)

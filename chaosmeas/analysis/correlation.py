@@ -35,7 +35,12 @@ import numpy as np
 from numba import njit, prange, types
 from numba.extending import intrinsic
 
-from chaosmeas.analysis.embedding import check_embedding_parameters, delay_embed
+from chaosmeas.analysis.embedding import (
+    as_series,
+    check_embedding_parameters,
+    delay_embed,
+    minimum_length,
+)
 from chaosmeas.analysis.neighbours import nearest_neighbours
 from chaosmeas.errors import InputError
 
@@ -48,9 +53,16 @@ class CorrelationSum:
 
     ``counts[a, k]`` is the number of admissible pairs (i < j, j - i > ``theiler``) of the
     ``n_vectors`` common delay vectors whose distance in dimension ``dimensions[a]`` is
-    strictly less than ``radii[k]``. When ``n_reference`` is not None, counts at radii
-    above ``subsample_radius`` are unbiased estimates from that many reference points,
-    rounded to integers; all counts at or below it are exact.
+    strictly less than ``radii[k]``. ``method`` says how they were obtained:
+
+    - ``"exact"``: every admissible pair counted;
+    - ``"subsample"``: counts at radii above ``subsample_radius`` are unbiased estimates
+      from ``n_reference`` reference points, rounded to integers; below they are exact;
+    - ``"fixed_mass"`` (:func:`fixed_mass_correlation_sum`): every count is the estimate
+      C_m(r) * n_pairs from reference points added until ``pairs`` at the top dimension
+      reached the target; ``references[k]`` reference points were used at radius k
+      (``n_reference`` is the largest of them), ``pairs`` and ``errors`` carry the
+      statistics.
     """
 
     radii: np.ndarray
@@ -63,12 +75,41 @@ class CorrelationSum:
     norm: str
     n_reference: int | None = None
     subsample_radius: float | None = None
+    pairs: np.ndarray | None = None
+    c_errors: np.ndarray | None = None
+    references: np.ndarray | None = None
+    method: str = "exact"
 
     @property
     def C(self) -> np.ndarray:
         """Correlation sum C_m(r) = counts / n_pairs, shape (M, R)."""
         return self.counts / float(self.n_pairs)
 
+    @property
+    def support(self) -> np.ndarray:
+        """Pairs actually found at each (m, r), shape (M, R): the statistical weight of
+        C_m(r). Equal to ``counts`` for exact sums; for fixed-mass sums the number of
+        (reference, partner) pairs closer than r (ordered pairs)."""
+        return self.counts if self.pairs is None else self.pairs
+
+    @property
+    def errors(self) -> np.ndarray:
+        """Standard error of C_m(r), shape (M, R). Fixed-mass sums: the larger of the
+        scatter of the reference points' own C (standard error of their mean) and the
+        Poisson floor C / sqrt(pairs); exact sums: the Poisson floor C / sqrt(counts)
+        (Theiler 1990, sec. 3.5: the error of C is set by the number of pairs)."""
+        if self.c_errors is not None:
+            return self.c_errors
+        with np.errstate(divide="ignore", invalid="ignore"):
+            err = self.C / np.sqrt(self.support)
+        return np.where(self.support > 0, err, np.inf)
+
+
+# default_radii reads the neighbour scale from at most this many vectors
+RADII_VECTORS = 200_000
+
+# reference points of the fixed-mass pilot (and of blocks above any scaling region)
+PILOT_REFERENCES = 20
 
 # distances below this many ulps of max|x| are round-off of repeated points, not geometry
 ROUND_OFF_DISTANCE = 1e3
@@ -88,11 +129,6 @@ def admissible_pairs(n_vectors: int, theiler: int) -> int:
     """Number of pairs i < j among ``n_vectors`` with j - i > ``theiler``."""
     k = n_vectors - theiler - 1
     return k * (k + 1) // 2 if k > 0 else 0
-
-
-def minimum_length(max_dimension: int, delay: int, theiler: int) -> int:
-    """Shortest series with at least one admissible pair at the top dimension."""
-    return (max_dimension - 1) * delay + theiler + 2
 
 
 # ---------------------------------------------------------------------------------------
@@ -247,20 +283,129 @@ def _reference_histogram(Y, order, radii, theiler, euclidean, table, base, shift
 
 
 # ---------------------------------------------------------------------------------------
+# fixed-mass sums (TISEAN d2's strategy, Hegger, Kantz & Schreiber 1999)
+#
+# The first coordinates of the vectors are dealt into boxes of equal width (a counting
+# sort, O(N), 4 bytes a vector); a reference point visits the boxes within r_top of its
+# first coordinate, so it costs its neighbourhood in m = 1, not N. The other coordinates
+# are read from the series itself (no (N, M) copy). Radii are processed in blocks, the
+# blocks in parallel; within a block reference points are added in one random order
+# until the top dimension has ``target`` pairs at the block's smallest radius.
+
+
+@njit(cache=True)
+def _box_sort(x0, lo, width, n_boxes):
+    """Vectors dealt into boxes of their first coordinate: members[start[b]:start[b+1]]
+    are the vectors (in time order) with first coordinate in box b."""
+    n = x0.size
+    start = np.zeros(n_boxes + 1, dtype=np.int64)
+    boxes = np.empty(n, dtype=np.int32)
+    for v in range(n):
+        b = min(max(int((x0[v] - lo) / width), 0), n_boxes - 1)
+        boxes[v] = b
+        start[b + 1] += 1
+    for b in range(n_boxes):
+        start[b + 1] += start[b]
+    fill = start[:-1].copy()
+    members = np.empty(n, dtype=np.int32)
+    for v in range(n):
+        b = boxes[v]
+        members[fill[b]] = v
+        fill[b] += 1
+    return start, members
+
+
+@njit(cache=True)
+def _reference_walk(x, delay, max_m, i, theiler, euclidean, radii, lo, width, start, members,
+                    local):  # fmt: skip
+    """local[k, b] += pairs (i, j), j outside i's Theiler window, with d_{k+1}(i, j) in bin b
+    (b = #radii <= d), for every m while d_m < radii[-1]. Returns the vectors visited."""
+    r_top = radii[radii.size - 1]
+    n_boxes = start.size - 1
+    x0 = x[i]
+    b_lo = min(max(int((x0 - r_top - lo) / width), 0), n_boxes - 1)
+    b_hi = min(max(int((x0 + r_top - lo) / width), 0), n_boxes - 1)
+    visited = start[b_hi + 1] - start[b_lo]
+    for b in range(b_lo, b_hi + 1):
+        for s in range(start[b], start[b + 1]):
+            j = members[s]
+            if abs(j - i) <= theiler:
+                continue
+            gap = abs(x[j] - x0)
+            if gap >= r_top:
+                continue
+            if euclidean:
+                acc = gap * gap
+                d = np.sqrt(acc)
+                if d >= r_top:
+                    continue
+                local[0, np.searchsorted(radii, d, side="right")] += 1
+                for k in range(1, max_m):
+                    diff = x[i + k * delay] - x[j + k * delay]
+                    acc += diff * diff
+                    d = np.sqrt(acc)
+                    if d >= r_top:
+                        break
+                    local[k, np.searchsorted(radii, d, side="right")] += 1
+            else:
+                d = gap
+                local[0, np.searchsorted(radii, d, side="right")] += 1
+                for k in range(1, max_m):
+                    d = max(d, abs(x[i + k * delay] - x[j + k * delay]))
+                    if d >= r_top:
+                        break
+                    local[k, np.searchsorted(radii, d, side="right")] += 1
+    return visited
+
+
+@njit(cache=True, parallel=True)
+def _fixed_mass(x, delay, max_m, n_vectors, theiler, euclidean, radii, lows, highs, lo, width,
+                start, members, refs, target, min_refs, max_visits, found, mean, square, used,
+                tested):  # fmt: skip
+    """Per block [lows[c], highs[c]) of radii: add reference points refs[0], refs[1], ...
+    until ``found`` at the top dimension and the block's smallest radius reaches
+    ``target`` (and at least ``min_refs`` were used), or until the reference points have
+    visited ``max_visits`` candidate vectors (after at least 20 of them). ``found`` gets the
+    cumulative pair counts, ``mean``/``square`` the sums of each reference's C and C^2,
+    ``used[c]`` the
+    reference points and ``tested[c]`` the partners they were compared with."""
+    for c in prange(lows.size):
+        e0, e1 = lows[c], highs[c]
+        block = radii[e0:e1]
+        rb = e1 - e0
+        local = np.zeros((max_m, rb), dtype=np.int64)
+        n_used = 0
+        n_tested = 0
+        visits = 0
+        floor = min(min_refs, 20)
+        for a in range(refs.size):
+            if n_used >= min_refs and found[max_m - 1, e0] >= target:
+                break
+            if n_used >= floor and visits >= max_visits:
+                break
+            i = refs[a]
+            local[:, :] = 0
+            visits += _reference_walk(x, delay, max_m, i, theiler, euclidean, block, lo, width,
+                                      start, members, local)  # fmt: skip
+            partners = n_vectors - (min(i, theiler) + min(n_vectors - 1 - i, theiler) + 1)
+            n_used += 1
+            n_tested += partners
+            if partners <= 0:
+                continue
+            for k in range(max_m):
+                acc = 0
+                for b in range(rb):
+                    acc += local[k, b]
+                    found[k, e0 + b] += acc
+                    f = acc / partners
+                    mean[k, e0 + b] += f
+                    square[k, e0 + b] += f * f
+        used[c] = n_used
+        tested[c] = n_tested
+
+
+# ---------------------------------------------------------------------------------------
 # input checks
-
-
-def _as_series(x) -> np.ndarray:
-    x = np.ascontiguousarray(x, dtype=np.float64)
-    if x.ndim != 1:
-        raise InputError(f"correlation sums need a one-dimensional series, got shape {x.shape}")
-    if not np.all(np.isfinite(x)):
-        bad = int(np.count_nonzero(~np.isfinite(x)))
-        raise InputError(
-            f"series contains {bad} non-finite values (NaN or inf); remove or interpolate "
-            "them before the analysis"
-        )
-    return x
 
 
 def _as_dimensions(dimensions) -> np.ndarray:
@@ -292,7 +437,8 @@ def _check_norm(norm: str) -> None:
 
 
 def _check_length(n: int, max_m: int, delay: int, theiler: int) -> None:
-    need = minimum_length(max_m, delay, theiler)
+    # one admissible pair: W + 2 vectors
+    need = minimum_length(max_m, delay, theiler + 2)
     if n < need:
         raise InputError(
             f"series of {n} samples is too short for m = {max_m}, delay {delay} and Theiler "
@@ -317,18 +463,18 @@ def default_radii(
     r_max: float | None = None,
     seed: int | None = None,
 ) -> np.ndarray:
-    """Log-spaced radii that follow the embedded data (not the raw series' spread).
-
-    ``r_max`` defaults to the diameter of the common vector set in ``dimension`` (exact
-    for the max norm, an upper bound for the Euclidean norm), nudged up one ulp so that
-    C(r_max) = 1. ``r_min`` defaults to the 5 % quantile of the positive nearest-neighbour
-    distances (outside the Theiler window) of up to 500 random reference vectors in the
-    top dimension: at that scale a few per cent of the points still have a neighbour in
-    the highest dimension. Zero distances (quantised data) are ignored, so r_min > 0; when
-    every neighbour distance is zero the quantisation step is used. Distances below
-    ``ROUND_OFF_DISTANCE`` ulps of max|x| count as zero (round-off, not geometry).
+    """Log-spaced radii that follow the embedded data (not the raw series' spread). ``r_max``
+    defaults to the diameter of the common vector set in ``dimension`` (exact for the max
+    norm, an upper bound for the Euclidean norm), nudged up one ulp so that C(r_max) = 1.
+    ``r_min`` defaults to the 5 % quantile of the positive nearest-neighbour distances
+    (outside the Theiler window) of up to 500 random reference vectors in the top dimension
+    (among the first ``RADII_VECTORS`` vectors of a long record): at that scale a few per
+    cent of the points still have a neighbour in the highest dimension. Zero distances
+    (quantised data) are ignored, so r_min > 0; when every neighbour distance is zero the
+    quantisation step is used. Distances below ``ROUND_OFF_DISTANCE`` ulps of max|x| count
+    as zero (round-off, not geometry).
     """
-    x = _as_series(x)
+    x = as_series(x)
     _check_norm(norm)
     check_embedding_parameters(dimension, delay)
     if n_radii < 2:
@@ -336,7 +482,6 @@ def default_radii(
     theiler = default_theiler(delay) if theiler is None else int(theiler)
     _check_length(x.size, dimension, delay, theiler)
     vectors = delay_embed(x, dimension, delay)
-    n_vectors = vectors.shape[0]
     euclidean = norm == "euclidean"
     if r_max is None:
         spans = np.ptp(vectors, axis=0)
@@ -346,9 +491,12 @@ def default_radii(
         r_max = float(np.nextafter(diameter, np.inf))
     if r_min is None:
         rng = np.random.default_rng(seed)
-        n_ref = min(n_vectors, 500)
-        refs = np.sort(rng.choice(n_vectors, size=n_ref, replace=False)).astype(np.int64)
-        nearest = nearest_neighbours(vectors, 1, theiler=theiler, queries=refs, norm=norm)
+        # a long record: the neighbour scale of its first RADII_VECTORS vectors (a tree of
+        # 10^7 vectors would cost more than the sums); more data only resolve smaller r
+        pool = vectors[:RADII_VECTORS]
+        n_ref = min(pool.shape[0], 500)
+        refs = np.sort(rng.choice(pool.shape[0], size=n_ref, replace=False)).astype(np.int64)
+        nearest = nearest_neighbours(pool, 1, theiler=theiler, queries=refs, norm=norm)
         nn = nearest.distances[:, 0]
         # distances at the level of float64 round-off of the data are zero distances: an
         # exactly periodic signal repeats its points up to ~1e-15, and radii there would
@@ -405,7 +553,7 @@ def correlation_sum(
     seed : seed of the reference-point (and default-radius) subsample.
     progress : optional callable receiving the fraction of work done, in [0, 1].
     """
-    x = _as_series(x)
+    x = as_series(x)
     dims = _as_dimensions(dimensions)
     check_embedding_parameters(int(dims[-1]), delay)
     _check_norm(norm)
@@ -495,4 +643,142 @@ def correlation_sum(
         norm=norm,
         n_reference=n_reference,
         subsample_radius=None if subsample_radius is None else float(subsample_radius),
+    )
+
+
+def fixed_mass_correlation_sum(
+    x,
+    dimensions: Iterable[int] | int,
+    delay: int,
+    *,
+    radii=None,
+    n_radii: int = 100,
+    theiler: int | None = None,
+    norm: str = "max",
+    target_pairs: int = 1000,
+    min_references: int = 1000,
+    max_visits: int = 20_000_000,
+    saturation: float = 0.2,
+    block: int = 8,
+    seed: int | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> CorrelationSum:
+    """Correlation sums over the whole record at a cost set by the statistics wanted.
+
+    TISEAN ``d2``'s strategy (Hegger, Kantz & Schreiber 1999; Grassberger 1990): every
+    delay vector outside the Theiler window is a partner, but reference points (drawn in
+    one random order) are added per block of ``block`` radii only until the top dimension
+    has ``target_pairs`` pairs at the block's smallest radius, and at least
+    ``min_references`` were used; blocks where C at the top dimension already exceeds
+    ``saturation`` at the block's smallest radius (near the attractor's diameter, above
+    any scaling region) stop at ``PILOT_REFERENCES``. A block also stops once its
+    reference points (at least ``PILOT_REFERENCES``) have visited ``max_visits``
+    candidate vectors: the work bound for long records, where a reference point at large
+    r visits ~N C_1(r) vectors, and for noise-like data, whose top dimension has few pairs
+    even where m = 1 has many; ``errors`` then reflect the fewer reference points. At
+    radius r_k with K_k reference points i,
+
+        C_m(r_k) = sum_i #{j: |i - j| > W, ||y_i - y_j||_m < r_k} / sum_i #{j: |i - j| > W},
+
+    an unbiased estimate of the all-pairs C of :func:`correlation_sum`. Its standard error
+    (``errors``) is the larger of the scatter of the reference points' own C over
+    sqrt(K_k) and the Poisson floor C / sqrt(pairs) (Theiler 1990). ``counts`` holds
+    C * n_pairs rounded, so every consumer of :class:`CorrelationSum` reads it as usual;
+    ``support`` holds the pairs found. Cost ~ target_pairs * C_1(r) / C_M(r) per block:
+    independent of N at fixed statistics, plus an O(N) box sort of the first coordinate.
+    """
+    x = as_series(x)
+    dims = _as_dimensions(dimensions)
+    check_embedding_parameters(int(dims[-1]), delay)
+    _check_norm(norm)
+    delay = int(delay)
+    max_m = int(dims[-1])
+    theiler = default_theiler(delay) if theiler is None else int(theiler)
+    if theiler < 0:
+        raise InputError(f"Theiler window must be >= 0 samples, got {theiler}")
+    if int(target_pairs) < 1 or int(min_references) < 1 or int(block) < 1:
+        raise InputError("target_pairs, min_references and block must be positive integers")
+    _check_length(x.size, max_m, delay, theiler)
+    if radii is None:
+        radii = default_radii(
+            x, n_radii, dimension=max_m, delay=delay, theiler=theiler, norm=norm, seed=seed
+        )
+    radii = _as_radii(radii)
+    n_vectors = x.size - (max_m - 1) * delay
+    n_pairs = admissible_pairs(n_vectors, theiler)
+    if n_vectors >= 2**31:
+        raise InputError(f"{n_vectors} delay vectors exceed the 2^31 the box sort indexes")
+
+    first = x[:n_vectors]
+    lo, hi = float(first.min()), float(first.max())
+    n_boxes = int(max(1, min(n_vectors, 1 << 22)))
+    width = max((hi - lo) / n_boxes, float(radii[0]) * 1e-3, np.finfo(float).tiny)
+    width *= 1 + 1e-12
+    n_boxes = int(min(n_boxes, (hi - lo) / width + 1))
+    start, members = _box_sort(first, lo, width, n_boxes)
+    rng = np.random.default_rng(seed)
+    refs = rng.permutation(n_vectors).astype(np.int64)
+    edges = np.unique(np.r_[np.arange(0, radii.size, int(block)), radii.size]).astype(np.int64)
+    lows, highs = edges[:-1], edges[1:]
+    shape = (max_m, radii.size)
+    found = np.zeros(shape, dtype=np.int64)
+    mean = np.zeros(shape)
+    square = np.zeros(shape)
+    used = np.zeros(lows.size, dtype=np.int64)
+    tested = np.zeros(lows.size, dtype=np.int64)
+    euclidean = norm == "euclidean"
+
+    def run(blocks, min_refs):
+        sub_used = np.zeros(blocks.size, dtype=np.int64)
+        sub_tested = np.zeros(blocks.size, dtype=np.int64)
+        for e0, e1 in zip(lows[blocks], highs[blocks], strict=True):
+            found[:, e0:e1] = 0
+            mean[:, e0:e1] = 0.0
+            square[:, e0:e1] = 0.0
+        _fixed_mass(
+            x, delay, max_m, n_vectors, theiler, euclidean, radii, lows[blocks],
+            highs[blocks], lo, width, start, members, refs, int(target_pairs), int(min_refs),
+            int(max_visits), found, mean, square, sub_used, sub_tested,
+        )  # fmt: skip
+        used[blocks] = sub_used
+        tested[blocks] = sub_tested
+
+    # pilot: a few reference points everywhere; then the full statistics wherever the
+    # top dimension is below saturation (where a scaling region can lie)
+    every = np.arange(lows.size)
+    run(every, min(PILOT_REFERENCES, int(min_references)))
+    if progress is not None:
+        progress(0.2)
+    top_c = found[-1, lows] / np.maximum(tested, 1)
+    more = every[(top_c < saturation) & (used < n_vectors)]
+    if more.size and int(min_references) > PILOT_REFERENCES:
+        run(more, int(min_references))
+    per_radius = np.repeat(np.arange(lows.size), highs - lows)
+    k_refs = used[per_radius].astype(np.float64)
+    n_tested = tested[per_radius].astype(np.float64)
+    C = found / np.maximum(n_tested, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f_mean = mean / k_refs
+        scatter = np.sqrt(np.maximum(square / k_refs - f_mean**2, 0.0) / np.maximum(k_refs - 1, 1))
+        poisson = np.where(found > 0, C / np.sqrt(found), np.inf)
+    errors = np.maximum(scatter, poisson)
+    counts = np.minimum(np.rint(C * n_pairs), n_pairs).astype(np.int64)
+    keep = dims - 1
+    if progress is not None:
+        progress(1.0)
+    return CorrelationSum(
+        radii=radii,
+        dimensions=dims,
+        counts=counts[keep],
+        n_pairs=int(n_pairs),
+        n_vectors=int(n_vectors),
+        delay=delay,
+        theiler=theiler,
+        norm=norm,
+        n_reference=int(used.max()),
+        subsample_radius=None,
+        pairs=found[keep],
+        c_errors=errors[keep],
+        references=used[per_radius],
+        method="fixed_mass",
     )

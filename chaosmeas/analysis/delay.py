@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft
 
+from chaosmeas.analysis.embedding import as_series
 from chaosmeas.errors import InputError
 
 # The ACF zero is taken as implausible when it lies beyond this multiple of the MI minimum.
@@ -23,6 +24,8 @@ ACF_MI_RATIO = 3.0
 MAX_LAG_DIVISOR = 20
 # Mutual information is only searched for its first minimum up to this lag (O(N) per lag).
 MI_MAX_LAG = 512
+# ... and from at most this many samples (the first ones): its cost is O(N) per lag
+MI_MAX_SAMPLES = 1 << 18
 MIN_SAMPLES = 16
 # The ACF zero must be a property of the signal, not of the record: it is compared over
 # this many consecutive segments and called unstable when they disagree by more than
@@ -44,19 +47,16 @@ class DelayEstimate:
     reason: str
     warnings: tuple[str, ...] = ()
     segment_zeros: tuple[float | None, ...] = ()  # ACF zero of each quarter of the record
+    mi_lag_step: int = 1  # mutual_information[k] is at lag k * mi_lag_step samples
 
 
 def _as_series(x) -> np.ndarray:
-    x = np.asarray(x, dtype=np.float64)
-    if x.ndim != 1:
-        raise InputError(f"delay estimation needs a one-dimensional series, got shape {x.shape}")
+    x = as_series(x)
     if x.size < MIN_SAMPLES:
         raise InputError(
             f"series of {x.size} samples is too short to choose a delay; "
             f"give at least {MIN_SAMPLES} samples"
         )
-    if not np.all(np.isfinite(x)):
-        raise InputError("series contains NaN or inf; remove or interpolate them first")
     if np.ptp(x) == 0.0:
         raise InputError("series is constant: there is no signal to analyse")
     return x
@@ -181,8 +181,13 @@ def estimate_delay(
         raise InputError(f"max_lag must be at least 2 samples, got {max_lag}")
     acf = autocorrelation(x, max_lag)
     zero = acf_first_zero(acf)
-    mi = mutual_information(x, min(max_lag, MI_MAX_LAG))
+    # an oversampled record: the MI minimum lies beyond MI_MAX_LAG samples, so the MI is
+    # computed on every step-th sample (lags in steps of ``step`` samples)
+    step = 1 if zero is None or zero <= MI_MAX_LAG else int(np.ceil(zero / MI_MAX_LAG))
+    coarse = x[::step][:MI_MAX_SAMPLES]
+    mi = mutual_information(coarse, min(max_lag // step, MI_MAX_LAG, coarse.size - 2))
     mi_min = first_minimum(mi)
+    mi_min = None if mi_min is None else int(mi_min * step)
     segments = segment_acf_zeros(x, max_lag) if n >= N_SEGMENTS * MIN_SAMPLES else ()
 
     def result(samples, method, reason, warnings=()):
@@ -193,6 +198,7 @@ def estimate_delay(
             acf_zero=zero,
             mutual_information=mi,
             mi_minimum=mi_min,
+            mi_lag_step=step,
             reason=reason,
             warnings=tuple(warnings),
             segment_zeros=segments,

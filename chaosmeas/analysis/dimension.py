@@ -37,6 +37,7 @@ __all__ = [
     "correlation_dimension",
     "correlation_slopes",
     "eckmann_ruelle_bound",
+    "slope_errors",
 ]
 
 
@@ -56,10 +57,41 @@ def correlation_slopes(cs: CorrelationSum, window: int = 7) -> tuple[np.ndarray,
 
 def _supported_logs(cs: CorrelationSum) -> tuple[np.ndarray, np.ndarray]:
     """log r and log C_m(r) at the radii where every dimension has pairs."""
-    positive = np.all(cs.counts > 0, axis=0)
+    positive = _supported(cs)
     log_r = np.log(cs.radii[positive])
     log_c = np.log(cs.C[:, positive])
     return log_r, log_c
+
+
+def _supported(cs: CorrelationSum) -> np.ndarray:
+    """Radii at which every dimension has at least one pair (and so C > 0)."""
+    return np.all((cs.support > 0) & (cs.counts > 0), axis=0)
+
+
+def slope_errors(cs: CorrelationSum, window: int = 7) -> np.ndarray:
+    """Statistical standard error of each local slope of :func:`correlation_slopes`,
+    shape (M, R'), from the standard errors of C_m(r) (``cs.errors``).
+
+    The slope over a window from r_a to r_b is, to first order, log(C_b / C_a) over
+    log(r_b / r_a); with e = sigma_C / C its error is taken as
+    sqrt(e_a^2 + e_b^2) / log(r_b / r_a). That treats the two ends as independent,
+    which overstates the error where both counts come from the same pairs (C is
+    cumulative) and is right where they come from different reference points (different
+    radius blocks of a fixed-mass sum): conservative, never zero."""
+    positive = _supported(cs)
+    return _increment_errors(cs, positive, window - 1)
+
+
+def _increment_errors(cs: CorrelationSum, positive: np.ndarray, span: int) -> np.ndarray:
+    """Error of log(C(r_{k+span}) / C(r_k)) / log(r_{k+span} / r_k) over the supported
+    radii, shape (M, R' - span)."""
+    log_r = np.log(cs.radii[positive])
+    rel = np.asarray(cs.errors, dtype=float)[:, positive] / cs.C[:, positive]
+    if log_r.size <= span or span < 1:
+        return np.empty((cs.dimensions.size, 0))
+    lower, upper = rel[:, :-span], rel[:, span:]
+    spread = log_r[span:] - log_r[:-span]
+    return np.sqrt(lower**2 + upper**2) / spread
 
 
 @dataclass(frozen=True)
@@ -133,9 +165,11 @@ class ScalingRegion:
 class DimensionEstimate:
     """Correlation dimension D2 with the evidence for it.
 
-    ``value``/``uncertainty``: mean and standard deviation of the local slopes of the top
-    embedding dimensions over the scaling region (spread over both m and r), None when no
-    region was found. ``embedding_dimension``: the smallest m from which on the slope
+    ``value``/``uncertainty``: mean of the local slopes of the top embedding dimensions
+    over the scaling region, and the spread of those slopes over m and r added in
+    quadrature to ``statistical_uncertainty`` (the standard errors of C(r) carried through
+    the slopes, :func:`slope_errors`); None when no region was found.
+    ``embedding_dimension``: the smallest m from which on the slope
     stays within the tolerance of D2. ``scaling_region``: (r_lo, r_hi). ``saturated``: the
     slope stopped growing with m. ``log_r``/``local_slopes``: the curves behind it, (R',)
     and (M, R'). ``by_dimension``: the estimate per m (mean slope over the region, or,
@@ -155,6 +189,7 @@ class DimensionEstimate:
     by_dimension_uncertainty: np.ndarray
     growth_per_dimension: float | None
     warnings: tuple[str, ...]
+    statistical_uncertainty: float | None = None
 
 
 def correlation_dimension(
@@ -190,14 +225,14 @@ def correlation_dimension(
         )  # fmt: skip
 
     # the binding values in each window: fewest pairs at its low edge, largest C at its top
-    supported = np.all(cs.counts > 0, axis=0)
-    top_counts = cs.counts[-1, supported][: log_r.size]
+    supported = _supported(cs)
+    top_counts = cs.support[-1, supported][: log_r.size]
     top_c = cs.C[-1, supported][region.window - 1 :]
     # counts above a reference-point subsample radius are estimates: no slope window may
     # reach them, so the scaling region always rests on exact counts (issue 3)
     admissible = None
     if cs.subsample_radius is not None:
-        window_top = cs.radii[np.all(cs.counts > 0, axis=0)][region.window - 1 :]
+        window_top = cs.radii[supported][region.window - 1 :]
         admissible = window_top <= cs.subsample_radius
     found = region.find(log_r, slopes, top_counts, top_c, dims, admissible)
 
@@ -222,7 +257,14 @@ def correlation_dimension(
     in_region = slice(lo, hi + 1)
     top = slopes[-k:, in_region]
     value = float(top.mean())
-    uncertainty = float(top.std())
+    # spread of the slopes over m and r, and the statistical error of C(r) carried
+    # through the slope over the whole region (the mean local slope is, to first order,
+    # log(C_hi / C_lo) / log(r_hi / r_lo) between the region's outermost radii), rms over
+    # the top dimensions, added in quadrature
+    spread = float(top.std())
+    across = _increment_errors(cs, supported, hi - lo + region.window - 1)[-k:, lo]
+    statistical = float(np.sqrt(np.mean(across**2)))
+    uncertainty = float(np.hypot(spread, statistical))
     by_dim = slopes[:, in_region].mean(axis=1)
     by_dim_unc = slopes[:, in_region].std(axis=1)
     growth = _growth(dims[-k:], by_dim[-k:])
@@ -265,6 +307,7 @@ def correlation_dimension(
         by_dimension_uncertainty=by_dim_unc,
         growth_per_dimension=growth,
         warnings=tuple(warnings),
+        statistical_uncertainty=statistical,
     )
 
 

@@ -15,8 +15,23 @@ from chaosmeas.errors import InputError
 
 
 def minimum_length(dimension: int, delay: int, n_vectors: int = 1) -> int:
-    """Shortest series that yields ``n_vectors`` delay vectors of this dimension and delay."""
+    """Shortest series that yields ``n_vectors`` delay vectors of this dimension and delay,
+    (m-1)T + n_vectors: the one definition every stage's length check is written with."""
     return (dimension - 1) * delay + n_vectors
+
+
+def as_series(x, what: str = "series") -> np.ndarray:
+    """The one check of a measured series: one-dimensional and finite, as contiguous
+    float64 (no copy when it already is). ``what`` names it in the messages."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    if x.ndim != 1:
+        raise InputError(f"the {what} must be one-dimensional, got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        bad = int(np.count_nonzero(~np.isfinite(x)))
+        raise InputError(
+            f"the {what} contains {bad} NaN or infinite samples; remove or interpolate them"
+        )
+    return x
 
 
 def check_embedding_parameters(dimension: int, delay: int) -> None:

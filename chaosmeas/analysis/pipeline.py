@@ -17,24 +17,23 @@ import numpy as np
 from chaosmeas.analysis.correlation import (
     CorrelationSum,
     correlation_sum,
-    default_radii,
     default_theiler,
+    fixed_mass_correlation_sum,
 )
 from chaosmeas.analysis.delay import DelayEstimate, estimate_delay
 from chaosmeas.analysis.dimension import DimensionEstimate, ScalingRegion, correlation_dimension
+from chaosmeas.analysis.embedding import as_series, minimum_length
 from chaosmeas.analysis.lyapunov import LyapunovEstimate, largest_lyapunov
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
 from chaosmeas.analysis.surrogates import SurrogateTest, surrogate_test
 from chaosmeas.analysis.verdict import Verdict, VerdictRules, decide, needs_surrogates
 from chaosmeas.errors import InputError
 
-__all__ = ["Analysis", "AnalysisConfig", "analyse", "minimum_samples"]
+__all__ = ["Analysis", "AnalysisConfig", "analyse", "fitting_embedding", "minimum_samples"]
 
 # at least this many delay vectors outside the Theiler window: below, C(r) at m = M has
 # too few pairs for any slope
 MIN_VECTORS = 200
-# exact pair counts reach at least the radius where C(r) at the top dimension is this large
-EXACT_C_FLOOR = 0.01
 
 
 @dataclass(frozen=True)
@@ -43,15 +42,24 @@ class AnalysisConfig:
     (Hénon 1.22, Lorenz 2.05).
 
     ``delay``/``theiler``: override the automatic choices (samples). ``n_radii`` log-spaced
-    radii from the data's nearest-neighbour scale to its diameter. Pair counts are exact up
-    to the radius where a pilot estimate of C at m = ``max_dim`` reaches
-    ``region.max_correlation`` (the top of any admissible scaling region) and estimated
-    from ``n_reference`` reference points above it; ``n_reference=None`` counts all pairs
-    at all radii. ``surrogates``: "auto" runs the test only when it can change the verdict
+    radii from the data's nearest-neighbour scale to its diameter. The correlation sums
+    use every delay vector of the record as a partner and add reference points per block
+    of radii until m = ``max_dim`` has ``pairs_per_radius`` pairs (and at least
+    ``min_references`` reference points were used;
+    :func:`~chaosmeas.analysis.correlation.fixed_mass_correlation_sum`);
+    ``pairs_per_radius=None`` counts every pair exactly (O(N^2): ``--preset accurate``),
+    on at most ``max_correlation_samples`` samples (None: all). An oversampled record
+    (delay above ``samples_per_delay`` samples) is embedded with its vectors strided:
+    every ``stride``-th sample, stride = delay // samples_per_delay, but never so coarse
+    that fewer than ``min_strided_samples`` samples remain (a short record keeps every
+    sample), so the vectors cover the whole record; they are exactly delay
+    vectors of the record (delay rounded to a multiple of the stride), and the Theiler
+    window, the Lyapunov exponent and the surrogate test work on the same strided series.
+    ``surrogates``: "auto" runs the test only when it can change the verdict
     (:func:`chaosmeas.analysis.verdict.needs_surrogates`: no line spectrum, and a plateau that could
     be chaos or slopes still growing that could be linear noise), "always" or "never".
     The surrogate test uses at most ``surrogate_max_samples`` samples (the first ones) to
-    bound its cost, the correlation sums at most ``max_correlation_samples``.
+    bound its cost.
     """
 
     max_dim: int = 10
@@ -64,12 +72,14 @@ class AnalysisConfig:
     surrogates: str = "auto"
     surrogate_statistic: str = "prediction_error"
     surrogate_max_samples: int = 32768
-    # the knee of the measured work-precision curve (docs/accuracy_vs_time.md): above
-    # ~10^4 samples the D2 error is bias-dominated (Hénon 0.008 at 10^4, 0.006 at 3*10^4;
-    # Lorenz 0.022 and 0.024) while exact pair counting costs ~N^2
-    max_correlation_samples: int = 20000
-    n_reference: int | None = 300
-    pilot_references: int = 200
+    # measured (docs/accuracy_vs_time.md): 5000 pairs per radius and >= 1000 reference
+    # points put Hénon's D2 (N = 2*10^4) within 0.005 of the all-pairs value for every seed
+    # tried; 1000 pairs (TISEAN's default) and 300 reference points within 0.03
+    pairs_per_radius: int | None = 5000
+    min_references: int = 1000
+    max_correlation_samples: int | None = None
+    samples_per_delay: int = 10
+    min_strided_samples: int = 20000
     region: ScalingRegion = field(default_factory=ScalingRegion)
     rules: VerdictRules = field(default_factory=VerdictRules)
     lyapunov: bool = True
@@ -92,6 +102,7 @@ class Analysis:
     warnings: tuple[str, ...]
     timings: dict[str, float]
     lyapunov: LyapunovEstimate | None = None
+    stride: int = 1
 
     def _repr_html_(self) -> str:  # Jupyter: the verdict card and the decisive panel
         from chaosmeas.analysis.report import notebook_html
@@ -113,6 +124,7 @@ class Analysis:
                 "saturated": bool(d.saturated),
                 "by_dimension": _floats(d.by_dimension),
                 "by_dimension_uncertainty": _floats(d.by_dimension_uncertainty),
+                "statistical_uncertainty": d.statistical_uncertainty,
                 "dimensions": [int(m) for m in d.dimensions],
                 "growth_per_dimension": d.growth_per_dimension,
             },
@@ -147,6 +159,15 @@ class Analysis:
                 "r_max": float(cs.radii[-1]),
                 "n_reference": cs.n_reference,
                 "subsample_radius": cs.subsample_radius,
+                "method": cs.method,
+                "pairs_per_radius": self.config.pairs_per_radius,
+                "reference_points": _floats(cs.references) if cs.references is not None else None,
+                "pairs_top_dimension": _floats(cs.support[-1]),
+                "stride": int(self.stride),
+                "effective_rate_hz": rate / self.stride if rate else None,
+                "delay_vectors_span_samples": int(
+                    (cs.n_vectors - 1 + (self.config.max_dim - 1) * cs.delay) * self.stride + 1
+                ),
             },
             "spectrum": {
                 "line_fraction": sp.line_fraction,
@@ -193,28 +214,61 @@ def _config_dict(config: AnalysisConfig) -> dict:
 
 
 def minimum_samples(max_dim: int, delay: int = 1, theiler: int | None = None) -> int:
-    """Shortest record :func:`analyse` accepts for this embedding: (M-1)T + W + 200 vectors."""
+    """Shortest record :func:`analyse` accepts for this embedding: (M-1)T + W + 1 +
+    ``MIN_VECTORS`` samples, i.e. ``MIN_VECTORS`` delay vectors beyond the Theiler window
+    (:func:`chaosmeas.analysis.embedding.minimum_length`). W defaults to 2T."""
     theiler = default_theiler(delay) if theiler is None else theiler
-    return (max_dim - 1) * delay + theiler + 1 + MIN_VECTORS
+    return minimum_length(max_dim, delay, theiler + 1 + MIN_VECTORS)
+
+
+def fitting_embedding(
+    n_samples: int, max_dim: int, delay: int, theiler: int | None = None
+) -> tuple[int | None, int | None]:
+    """What fits a record of ``n_samples``: the largest max_dim (>= 2) at this delay, and
+    the largest delay at this max_dim (the Theiler window following the delay as 2T unless
+    ``theiler`` is given); None where nothing fits."""
+    room = n_samples - 1 - MIN_VECTORS
+    window = default_theiler(delay) if theiler is None else theiler
+    best_m = (room - window) // delay + 1
+    # (M-1)T + W <= room, with W = 2T by default
+    best_t = room // (max_dim + 1) if theiler is None else (room - theiler) // (max_dim - 1)
+    return (int(best_m) if best_m >= 2 else None, int(best_t) if best_t >= 1 else None)
+
+
+def _too_short(n: int, max_dim: int, delay: int, theiler: int | None, user_theiler) -> str:
+    """The refusal of a record too short for the embedding, with advice that works."""
+    need = minimum_samples(max_dim, delay, theiler)
+    window = default_theiler(delay) if theiler is None else theiler
+    best_m, best_t = fitting_embedding(n, max_dim, delay, user_theiler)
+    options = []
+    if best_m is not None:
+        options.append(f"--max-dim {best_m} (the largest that fits with --delay {delay})")
+    if best_t is not None and best_t != delay:
+        options.append(f"--delay {best_t} (the largest that fits with --max-dim {max_dim})")
+    shortest = minimum_samples(2, 1, None if user_theiler is None else user_theiler)
+    advice = (
+        "use " + " or ".join(options)
+        if options
+        else f"no embedding fits: the shortest record analysable is {shortest} samples "
+        "(--max-dim 2 --delay 1); record a longer series"
+    )
+    return (
+        f"the signal has {n} samples; --max-dim {max_dim} with --delay {delay} and a Theiler "
+        f"window of {window} needs at least {need} ({MIN_VECTORS} delay vectors beyond the "
+        f"window): {advice}"
+    )
 
 
 def _validate(values, sampling_rate, config: AnalysisConfig) -> tuple[np.ndarray, float | None]:
-    x = np.asarray(values, dtype=np.float64)
-    if x.ndim != 1:
-        raise InputError(f"the signal must be one-dimensional, got shape {x.shape}")
-    if not np.all(np.isfinite(x)):
-        bad = int(np.count_nonzero(~np.isfinite(x)))
-        raise InputError(
-            f"the signal contains {bad} NaN or infinite samples; remove or interpolate them"
-        )
+    x = as_series(values, "signal")
     if int(config.max_dim) != config.max_dim or config.max_dim < 2:
-        raise InputError(f"max_dim must be an integer >= 2, got {config.max_dim!r}")
-    need = minimum_samples(config.max_dim, 1, config.theiler)
-    if x.size < need:
         raise InputError(
-            f"the signal has {x.size} samples; m up to {config.max_dim} needs at least {need} "
-            f"(more with a delay above 1): use a longer record or a smaller --max-dim"
+            f"--max-dim (max_dim) must be an integer >= 2: D2 needs at least two embedding "
+            f"dimensions to compare; got {config.max_dim!r}"
         )
+    delay = 1 if config.delay is None else int(config.delay)
+    if x.size < minimum_samples(config.max_dim, delay, config.theiler):
+        raise InputError(_too_short(x.size, config.max_dim, delay, config.theiler, config.theiler))
     if np.ptp(x) == 0.0:
         raise InputError("the signal is constant: there is nothing to analyse")
     if sampling_rate is not None and not (math.isfinite(sampling_rate) and sampling_rate > 0):
@@ -254,36 +308,35 @@ def analyse(
     warnings.extend(delay.warnings)
     tau = int(delay.samples)
     theiler = default_theiler(tau) if config.theiler is None else int(config.theiler)
-    need = minimum_samples(config.max_dim, tau, theiler)
-    if x.size < need:
-        raise InputError(
-            f"the signal has {x.size} samples; with delay {tau}, Theiler window {theiler} and m "
-            f"up to {config.max_dim} at least {need} are needed: use a longer record, a "
-            "smaller --max-dim or a shorter --delay"
-        )
+    if x.size < minimum_samples(config.max_dim, tau, theiler):
+        raise InputError(_too_short(x.size, config.max_dim, tau, theiler, config.theiler))
     tick("delay", start)
 
     # 2.-3. embedding and correlation sums
     start = time.perf_counter()
     report("correlation", 0.02)
-    # exact pair counting is O(N^2): a record longer than the cap contributes its first
-    # max_correlation_samples samples (a contiguous stretch keeps the Theiler window and the
-    # time order meaningful)
-    record = x[: config.max_correlation_samples]
+    record = x if config.max_correlation_samples is None else x[: config.max_correlation_samples]
     if record.size < x.size:
         warnings.append(
             f"the correlation sums used the first {record.size} of {x.size} samples "
-            "(exact pair counting costs N^2; --preset accurate uses them all)"
+            "(max_correlation_samples)"
         )
-    cs = _correlation_sums(
-        record, tau, theiler, config, lambda f: report("correlation", 0.02 + 0.78 * f)
-    )
-    if cs.n_reference is not None:
+    # an oversampled record: strided vectors cover all of it (exact delay vectors of x)
+    stride = max(1, tau // max(1, int(config.samples_per_delay)))
+    stride = max(1, min(stride, record.size // max(1, int(config.min_strided_samples))))
+    if stride > 1:
+        record = np.ascontiguousarray(record[::stride])
         warnings.append(
-            f"pair counts above r = {cs.subsample_radius:.4g} (above the scaling region) "
-            f"are estimated from {cs.n_reference} random reference points; below they are "
-            "exact, and only exact counts were searched for the scaling region"
+            f"the delay spans {tau} samples: the delay vectors use every {stride}th sample "
+            f"(delay {max(1, round(tau / stride))} strided samples, "
+            f"{record.size} of them)"
         )
+    tau_e = max(1, round(tau / stride))
+    theiler_e = -(-theiler // stride)
+    rate_e = None if rate is None else rate / stride
+    cs = _correlation_sums(
+        record, tau_e, theiler_e, config, lambda f: report("correlation", 0.02 + 0.78 * f)
+    )
     tick("correlation", start)
 
     # 4. dimension
@@ -306,9 +359,13 @@ def analyse(
     )
     test = None
     if run:
-        segment = x[: config.surrogate_max_samples]
-        if segment.size < x.size:
-            warnings.append(f"the surrogate test used the first {segment.size} of {x.size} samples")
+        series = x if stride == 1 else record
+        segment = series[: config.surrogate_max_samples]
+        if segment.size < series.size:
+            warnings.append(
+                f"the surrogate test used the first {segment.size} of {series.size} samples"
+                + (f" (every {stride}th)" if stride > 1 else "")
+            )
         d2 = dimension.value if dimension.value is not None else 2.0
         m_pred = int(min(config.max_dim, max(2, math.ceil(d2) + 1)))
         test = surrogate_test(
@@ -316,7 +373,7 @@ def analyse(
             config.surrogate_statistic,
             n_surrogates=config.n_surrogates,
             seed=config.seed,
-            delay=tau,
+            delay=tau_e,
             dimension=m_pred,
         )
     tick("surrogates", start)
@@ -330,8 +387,8 @@ def analyse(
         m_lyap = dimension.embedding_dimension or min(config.max_dim, 5)
         m_lyap = int(max(2, m_lyap))
         lyapunov = largest_lyapunov(
-            record[: config.lyapunov_max_samples], dimension=m_lyap, delay=tau,
-            sampling_rate=rate,
+            record[: config.lyapunov_max_samples], dimension=m_lyap, delay=tau_e,
+            sampling_rate=rate_e,
         )  # fmt: skip
         warnings.extend(f"Lyapunov exponent: {w}" for w in lyapunov.warnings)
     tick("lyapunov", start)
@@ -366,60 +423,21 @@ def analyse(
         warnings=tuple(warnings),
         timings=timings,
         lyapunov=lyapunov,
+        stride=stride,
     )
 
 
 def _correlation_sums(x, tau, theiler, config: AnalysisConfig, progress) -> CorrelationSum:
-    """Exact counts up to just above the scaling region, reference-point estimates above.
-
-    A pilot from ``pilot_references`` reference points (cost ~ pilot * N * M, small next to
-    the all-pair sums) estimates C_m(r) at every radius and runs the scaling-region search
-    on it. Exact counting then goes two slope windows of radii beyond the centre of the
-    pilot region's top window, and at least to where C at the top dimension reaches
-    ``EXACT_C_FLOOR`` (the scales where noise shows its growth with m), but never beyond
-    C = ``region.max_correlation``, above which no region is searched. Cutting there saves
-    most of the work, because the kernel drops a pair as soon as its distance exceeds
-    the largest exact radius. :func:`correlation_dimension` searches only exact counts.
-    """
+    """Fixed-mass sums over the whole record, or exact all-pairs counts when
+    ``config.pairs_per_radius`` is None."""
     dims = range(1, config.max_dim + 1)
-    radii = default_radii(
-        x, config.n_radii, dimension=config.max_dim, delay=tau, theiler=theiler,
-        norm=config.norm, seed=config.seed,
+    common = dict(
+        n_radii=config.n_radii, theiler=theiler, norm=config.norm, seed=config.seed,
+        progress=progress,
     )  # fmt: skip
-    n_vectors = x.size - (config.max_dim - 1) * tau
-
-    def exact(radii_used):
-        return correlation_sum(
-            x, dims, tau, radii=radii_used, theiler=theiler, norm=config.norm,
-            seed=config.seed, progress=progress,
-        )  # fmt: skip
-
-    if config.n_reference is None or config.n_reference >= n_vectors:
-        return exact(radii)
-    pilot = correlation_sum(
-        x, dims, tau, radii=radii, theiler=theiler, norm=config.norm,
-        n_reference=min(config.pilot_references, n_vectors - 1),
-        subsample_radius=radii[0] * 0.5, seed=config.seed,
-    )  # fmt: skip
-    top_c = pilot.C[-1]
-    ceiling = np.nonzero(top_c >= config.region.max_correlation)[0]
-    ceiling = int(ceiling[0]) if ceiling.size else radii.size - 1
-    floor = np.nonzero(top_c >= EXACT_C_FLOOR)[0]
-    cut = int(floor[0]) if floor.size else radii.size - 1
-    # the pilot is all estimate: let the region search look at all of it
-    guess = correlation_dimension(
-        replace(pilot, n_reference=None, subsample_radius=None), region=config.region
-    )
-    if guess.scaling_region is not None:
-        # the top window's centre, plus a window of radii: room for the pilot's scatter
-        top_centre = int(np.searchsorted(radii, guess.scaling_region[1] * (1 - 1e-9)))
-        cut = max(cut, top_centre + 2 * config.region.window)
-    # one radius of margin above the ceiling: the pilot's C is an estimate
-    cut = min(cut, ceiling + 1)
-    if cut >= radii.size - 1:
-        return exact(radii)
-    return correlation_sum(
-        x, dims, tau, radii=radii, theiler=theiler, norm=config.norm,
-        n_reference=int(config.n_reference), subsample_radius=float(radii[cut]),
-        seed=config.seed, progress=progress,
+    if config.pairs_per_radius is None:
+        return correlation_sum(x, dims, tau, **common)
+    return fixed_mass_correlation_sum(
+        x, dims, tau, target_pairs=config.pairs_per_radius,
+        min_references=config.min_references, **common,
     )  # fmt: skip

@@ -430,7 +430,12 @@ def numbers_table(analysis, series: Series | None = None) -> list[tuple[str, str
     text = f"{theiler} samples" + (f" = {duration(theiler / rate)}" if rate else "")
     rows.append(("Theiler window", text))
     text = f"{int(cs.n_vectors)} delay vectors, {cs.norm} norm, m = 1..{int(cs.dimensions[-1])}"
-    if cs.n_reference is not None:
+    if cs.method == "fixed_mass":
+        text += (
+            f"; every vector a partner, up to {cs.n_reference} reference points per radius "
+            f"(until {int(cs.support[-1].max())} pairs at most in m = {int(cs.dimensions[-1])})"
+        )
+    elif cs.n_reference is not None:
         text += (
             f"; exact up to r = {number(cs.subsample_radius)} {unit}, above from "
             f"{cs.n_reference} reference points"
