@@ -286,7 +286,8 @@ def _reference_histogram(Y, order, radii, theiler, euclidean, table, base, shift
 # fixed-mass sums (TISEAN d2's strategy, Hegger, Kantz & Schreiber 1999)
 #
 # The first coordinates of the vectors are dealt into boxes of equal width (a counting
-# sort, O(N), 4 bytes a vector); a reference point visits the boxes within r_top of its
+# sort, O(N), 20 bytes a vector with the first two coordinates copied into box order); a
+# reference point visits the boxes within r_top of its
 # first coordinate, so it costs its neighbourhood in m = 1, not N. The other coordinates
 # are read from the series itself (no (N, M) copy). Radii are processed in blocks, the
 # blocks in parallel; within a block reference points are added in one random order
@@ -317,51 +318,54 @@ def _box_sort(x0, lo, width, n_boxes):
 
 @njit(cache=True)
 def _reference_walk(x, delay, max_m, i, theiler, euclidean, radii, lo, width, start, members,
-                    local):  # fmt: skip
+                    first, second, local):  # fmt: skip
     """local[k, b] += pairs (i, j), j outside i's Theiler window, with d_{k+1}(i, j) in bin b
-    (b = #radii <= d), for every m while d_m < radii[-1]. Returns the vectors visited."""
+    (b = #radii <= d), for every m while d_m < radii[-1]. ``first``/``second`` are the
+    first two coordinates in box order (read in sequence; only the pairs close in both
+    read the series at random). Returns the vectors visited."""
     r_top = radii[radii.size - 1]
     n_boxes = start.size - 1
     x0 = x[i]
+    x1 = x[i + delay] if max_m > 1 else 0.0
     b_lo = min(max(int((x0 - r_top - lo) / width), 0), n_boxes - 1)
     b_hi = min(max(int((x0 + r_top - lo) / width), 0), n_boxes - 1)
     visited = start[b_hi + 1] - start[b_lo]
-    for b in range(b_lo, b_hi + 1):
-        for s in range(start[b], start[b + 1]):
-            j = members[s]
-            if abs(j - i) <= theiler:
+    for s in range(start[b_lo], start[b_hi + 1]):
+        gap = abs(first[s] - x0)
+        if gap >= r_top:
+            continue
+        j = members[s]
+        if abs(j - i) <= theiler:
+            continue
+        if euclidean:
+            acc = gap * gap
+            d = np.sqrt(acc)
+            if d >= r_top:
                 continue
-            gap = abs(x[j] - x0)
-            if gap >= r_top:
-                continue
-            if euclidean:
-                acc = gap * gap
+            local[0, np.searchsorted(radii, d, side="right")] += 1
+            for k in range(1, max_m):
+                diff = (second[s] - x1) if k == 1 else (x[i + k * delay] - x[j + k * delay])
+                acc += diff * diff
                 d = np.sqrt(acc)
                 if d >= r_top:
-                    continue
-                local[0, np.searchsorted(radii, d, side="right")] += 1
-                for k in range(1, max_m):
-                    diff = x[i + k * delay] - x[j + k * delay]
-                    acc += diff * diff
-                    d = np.sqrt(acc)
-                    if d >= r_top:
-                        break
-                    local[k, np.searchsorted(radii, d, side="right")] += 1
-            else:
-                d = gap
-                local[0, np.searchsorted(radii, d, side="right")] += 1
-                for k in range(1, max_m):
-                    d = max(d, abs(x[i + k * delay] - x[j + k * delay]))
-                    if d >= r_top:
-                        break
-                    local[k, np.searchsorted(radii, d, side="right")] += 1
+                    break
+                local[k, np.searchsorted(radii, d, side="right")] += 1
+        else:
+            d = gap
+            local[0, np.searchsorted(radii, d, side="right")] += 1
+            for k in range(1, max_m):
+                diff = abs(second[s] - x1) if k == 1 else abs(x[i + k * delay] - x[j + k * delay])
+                d = max(d, diff)
+                if d >= r_top:
+                    break
+                local[k, np.searchsorted(radii, d, side="right")] += 1
     return visited
 
 
 @njit(cache=True, parallel=True)
 def _fixed_mass(x, delay, max_m, n_vectors, theiler, euclidean, radii, lows, highs, lo, width,
-                start, members, refs, target, min_refs, max_visits, found, mean, square, used,
-                tested):  # fmt: skip
+                start, members, first, second, refs, target, min_refs, max_visits, found, mean,
+                square, used, tested):  # fmt: skip
     """Per block [lows[c], highs[c]) of radii: add reference points refs[0], refs[1], ...
     until ``found`` at the top dimension and the block's smallest radius reaches
     ``target`` (and at least ``min_refs`` were used), or until the reference points have
@@ -386,7 +390,7 @@ def _fixed_mass(x, delay, max_m, n_vectors, theiler, euclidean, radii, lows, hig
             i = refs[a]
             local[:, :] = 0
             visits += _reference_walk(x, delay, max_m, i, theiler, euclidean, block, lo, width,
-                                      start, members, local)  # fmt: skip
+                                      start, members, first, second, local)  # fmt: skip
             partners = n_vectors - (min(i, theiler) + min(n_vectors - 1 - i, theiler) + 1)
             n_used += 1
             n_tested += partners
@@ -716,6 +720,9 @@ def fixed_mass_correlation_sum(
     width *= 1 + 1e-12
     n_boxes = int(min(n_boxes, (hi - lo) / width + 1))
     start, members = _box_sort(first, lo, width, n_boxes)
+    # the first two coordinates in box order: the walk reads them in sequence
+    box_first = first[members]
+    box_second = x[members + delay] if max_m > 1 else box_first
     rng = np.random.default_rng(seed)
     refs = rng.permutation(n_vectors).astype(np.int64)
     edges = np.unique(np.r_[np.arange(0, radii.size, int(block)), radii.size]).astype(np.int64)
@@ -737,7 +744,8 @@ def fixed_mass_correlation_sum(
             square[:, e0:e1] = 0.0
         _fixed_mass(
             x, delay, max_m, n_vectors, theiler, euclidean, radii, lows[blocks],
-            highs[blocks], lo, width, start, members, refs, int(target_pairs), int(min_refs),
+            highs[blocks], lo, width, start, members, box_first, box_second, refs,
+            int(target_pairs), int(min_refs),
             int(max_visits), found, mean, square, sub_used, sub_tested,
         )  # fmt: skip
         used[blocks] = sub_used
