@@ -33,10 +33,12 @@ from chaosmeas.analysis.fits import local_slopes, widest_plateau
 
 __all__ = [
     "DimensionEstimate",
+    "NoiseLevel",
     "ScalingRegion",
     "correlation_dimension",
     "correlation_slopes",
     "eckmann_ruelle_bound",
+    "noise_level",
     "slope_errors",
 ]
 
@@ -323,3 +325,81 @@ def _growth(dims: np.ndarray, estimates: np.ndarray) -> float | None:
     if dims.size < 2:
         return None
     return float(np.polyfit(dims.astype(float), estimates, 1)[0])
+
+
+# d ln erf(u) / d ln u = 1/2 at u = 0.990: where Gaussian noise of std sigma has halved its
+# contribution to the slope growth, r = 2 * 0.990 * sigma (max norm: each coordinate adds a
+# factor P(|dx| < r) = erf(r / (2 sigma)) to C_m)
+HALF_GROWTH_U = 0.98994
+
+
+@dataclass(frozen=True)
+class NoiseLevel:
+    """Observational noise read from the two-region picture of the local slopes (section 5
+    of Popp & Stelter 1990; Kantz & Schreiber 2004, sec. 6.7): below the noise level the
+    slopes grow with m (C_m ~ r^m, noise fills every dimension), above it they saturate.
+
+    ``crossover``: the radius where the growth per added dimension falls through 1/2 (None
+    when the slopes are saturated down to the smallest radius resolved, ``resolved``).
+    ``sigma``/``uncertainty``: the Gaussian noise standard deviation that puts the
+    crossover there, sigma = crossover / (2 u), d ln erf(u)/d ln u = 1/2 (u = 0.990), and
+    its spread over the pairs of consecutive top dimensions (at least half a radius step).
+    """
+
+    sigma: float | None
+    uncertainty: float | None
+    crossover: float | None
+    resolved: float | None
+
+
+def noise_level(
+    dimension: DimensionEstimate, cs: CorrelationSum, region: ScalingRegion | None = None
+) -> NoiseLevel:
+    """The noise level of :class:`NoiseLevel` from the local slopes of ``dimension``."""
+    region = ScalingRegion() if region is None else region
+    log_r, slopes = dimension.log_r, dimension.local_slopes
+    dims = np.asarray(dimension.dimensions, dtype=float)
+    # the dimensions just above saturation: every one of them sees the noise, and the
+    # lower they are the more pairs they have at small r
+    k = min(region.top_dimensions, dims.size)
+    first = 0
+    if dimension.embedding_dimension is not None:
+        first = int(np.searchsorted(dims, max(dimension.embedding_dimension, 2)))
+    first = min(first, dims.size - k)
+    rows = slice(first, first + k)
+    if log_r.size < 2 or k < 2:
+        return NoiseLevel(None, None, None, None)
+    supported = _supported(cs)
+    top_counts = cs.support[first + k - 1, supported][: log_r.size]
+    usable = top_counts >= region.min_pairs
+    if not usable.any():
+        return NoiseLevel(None, None, None, None)
+    resolved = float(np.exp(log_r[usable][0]))
+    # search below the scaling region (or everywhere without one)
+    top = log_r.size - 1
+    if dimension.scaling_region is not None:
+        top = int(np.searchsorted(log_r, np.log(dimension.scaling_region[0]) + 1e-12))
+    m = dims[rows]
+    weights = (m - m.mean()) / np.sum((m - m.mean()) ** 2)
+    growth = weights @ slopes[rows]  # least-squares growth per dimension, per abscissa
+    pairs = np.diff(slopes[rows], axis=0) / np.diff(m)[:, None]  # consecutive dimensions
+
+    def crossing(g: np.ndarray) -> float | None:
+        # from the top of the search range down: the first fall of g through 1/2
+        for i in range(min(top, log_r.size - 1), 0, -1):
+            if not usable[i - 1]:
+                return None
+            if g[i] < 0.5 <= g[i - 1]:
+                t = (0.5 - g[i]) / (g[i - 1] - g[i])
+                return float(np.exp(log_r[i] + t * (log_r[i - 1] - log_r[i])))
+        return None
+
+    r_c = crossing(growth)
+    if r_c is None:
+        return NoiseLevel(None, None, None, resolved)
+    sigma = r_c / (2.0 * HALF_GROWTH_U)
+    others = [c for c in (crossing(p) for p in pairs) if c is not None]
+    step = float(np.median(np.diff(log_r)))
+    spread = float(np.std(np.array(others) / (2.0 * HALF_GROWTH_U))) if len(others) > 1 else 0.0
+    uncertainty = max(spread, 0.5 * step * sigma)
+    return NoiseLevel(sigma, uncertainty, r_c, resolved)

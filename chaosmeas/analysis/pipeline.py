@@ -21,7 +21,13 @@ from chaosmeas.analysis.correlation import (
     fixed_mass_correlation_sum,
 )
 from chaosmeas.analysis.delay import DelayEstimate, estimate_delay
-from chaosmeas.analysis.dimension import DimensionEstimate, ScalingRegion, correlation_dimension
+from chaosmeas.analysis.dimension import (
+    DimensionEstimate,
+    NoiseLevel,
+    ScalingRegion,
+    correlation_dimension,
+    noise_level,
+)
 from chaosmeas.analysis.embedding import as_series, minimum_length
 from chaosmeas.analysis.lyapunov import LyapunovEstimate, largest_lyapunov
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
@@ -103,6 +109,11 @@ class Analysis:
     timings: dict[str, float]
     lyapunov: LyapunovEstimate | None = None
     stride: int = 1
+    # observational noise std in signal units (None: below the smallest radius resolved,
+    # ``noise.resolved``); the two-region picture, :func:`~chaosmeas.analysis.dimension.noise_level`
+    noise_level: float | None = None
+    noise: NoiseLevel | None = None
+    signal_std: float | None = None
 
     def _repr_html_(self) -> str:  # Jupyter: the verdict card and the decisive panel
         from chaosmeas.analysis.report import notebook_html
@@ -177,6 +188,7 @@ class Analysis:
                 "frequency_unit": "Hz" if rate else "cycles/sample",
             },
             "lyapunov": _lyapunov_dict(self.lyapunov, rate),
+            "noise_level": _noise_dict(self.noise, self.signal_std),
             "reasons": list(self.verdict.reasons),
             "warnings": list(self.warnings),
             "timings_s": {k: float(v) for k, v in self.timings.items()},
@@ -190,6 +202,23 @@ def _lyapunov_dict(estimate: LyapunovEstimate | None, rate: float | None) -> dic
     if estimate is None:
         return {"value": None, "uncertainty": None, "unit": "1/s" if rate else "1/sample"}
     return estimate.as_dict()
+
+
+def _noise_dict(noise: NoiseLevel | None, std: float | None) -> dict:
+    """The ``noise_level`` entry: sigma in signal units and in % of the signal's std."""
+    if noise is None:
+        return {"sigma": None, "uncertainty": None, "percent_of_std": None}
+    pct = None if noise.sigma is None or not std else 100.0 * noise.sigma / std
+    pct_unc = None if noise.uncertainty is None or not std else 100.0 * noise.uncertainty / std
+    return {
+        "sigma": noise.sigma,
+        "uncertainty": noise.uncertainty,
+        "percent_of_std": pct,
+        "percent_uncertainty": pct_unc,
+        "crossover_radius": noise.crossover,
+        "resolved_radius": noise.resolved,
+        "below_resolved": noise.sigma is None and noise.resolved is not None,
+    }
 
 
 def _floats(values) -> list:
@@ -344,6 +373,8 @@ def analyse(
     report("dimension", 0.82)
     dimension = correlation_dimension(cs, region=config.region, n_samples=record.size)
     warnings.extend(dimension.warnings)
+    noise = noise_level(dimension, cs, config.region)
+    signal_std = float(np.std(record))
     tick("dimension", start)
 
     # spectrum (cheap: part of the evidence for "regular")
@@ -424,6 +455,9 @@ def analyse(
         timings=timings,
         lyapunov=lyapunov,
         stride=stride,
+        noise_level=noise.sigma,
+        noise=noise,
+        signal_std=signal_std,
     )
 
 
