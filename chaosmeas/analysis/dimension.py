@@ -34,10 +34,13 @@ from chaosmeas.analysis.fits import local_slopes, widest_plateau
 __all__ = [
     "MIN_REGION_FACTOR",
     "DimensionEstimate",
+    "NoiseLevel",
     "ScalingRegion",
     "correlation_dimension",
     "correlation_slopes",
     "eckmann_ruelle_bound",
+    "noise_level",
+    "slope_errors",
 ]
 
 # a scaling region narrower than this factor in r leaves D2 poorly constrained (issue 3: a
@@ -62,10 +65,41 @@ def correlation_slopes(cs: CorrelationSum, window: int = 7) -> tuple[np.ndarray,
 
 def _supported_logs(cs: CorrelationSum) -> tuple[np.ndarray, np.ndarray]:
     """log r and log C_m(r) at the radii where every dimension has pairs."""
-    positive = np.all(cs.counts > 0, axis=0)
+    positive = _supported(cs)
     log_r = np.log(cs.radii[positive])
     log_c = np.log(cs.C[:, positive])
     return log_r, log_c
+
+
+def _supported(cs: CorrelationSum) -> np.ndarray:
+    """Radii at which every dimension has at least one pair (and so C > 0)."""
+    return np.all((cs.support > 0) & (cs.counts > 0), axis=0)
+
+
+def slope_errors(cs: CorrelationSum, window: int = 7) -> np.ndarray:
+    """Statistical standard error of each local slope of :func:`correlation_slopes`,
+    shape (M, R'), from the standard errors of C_m(r) (``cs.errors``).
+
+    The slope over a window from r_a to r_b is, to first order, log(C_b / C_a) over
+    log(r_b / r_a); with e = sigma_C / C its error is taken as
+    sqrt(e_a^2 + e_b^2) / log(r_b / r_a). That treats the two ends as independent,
+    which overstates the error where both counts come from the same pairs (C is
+    cumulative) and is right where they come from different reference points (different
+    radius blocks of a fixed-mass sum): conservative, never zero."""
+    positive = _supported(cs)
+    return _increment_errors(cs, positive, window - 1)
+
+
+def _increment_errors(cs: CorrelationSum, positive: np.ndarray, span: int) -> np.ndarray:
+    """Error of log(C(r_{k+span}) / C(r_k)) / log(r_{k+span} / r_k) over the supported
+    radii, shape (M, R' - span)."""
+    log_r = np.log(cs.radii[positive])
+    rel = np.asarray(cs.errors, dtype=float)[:, positive] / cs.C[:, positive]
+    if log_r.size <= span or span < 1:
+        return np.empty((cs.dimensions.size, 0))
+    lower, upper = rel[:, :-span], rel[:, span:]
+    spread = log_r[span:] - log_r[:-span]
+    return np.sqrt(lower**2 + upper**2) / spread
 
 
 @dataclass(frozen=True)
@@ -139,9 +173,11 @@ class ScalingRegion:
 class DimensionEstimate:
     """Correlation dimension D2 with the evidence for it.
 
-    ``value``/``uncertainty``: mean and standard deviation of the local slopes of the top
-    embedding dimensions over the scaling region (spread over both m and r), None when no
-    region was found. ``embedding_dimension``: the smallest m from which on the slope
+    ``value``/``uncertainty``: mean of the local slopes of the top embedding dimensions
+    over the scaling region, and the spread of those slopes over m and r added in
+    quadrature to ``statistical_uncertainty`` (the standard errors of C(r) carried through
+    the slopes, :func:`slope_errors`); None when no region was found.
+    ``embedding_dimension``: the smallest m from which on the slope
     stays within the tolerance of D2. ``scaling_region``: (r_lo, r_hi). ``saturated``: the
     slope stopped growing with m. ``log_r``/``local_slopes``: the curves behind it, (R',)
     and (M, R'). ``by_dimension``: the estimate per m (mean slope over the region, or,
@@ -161,6 +197,7 @@ class DimensionEstimate:
     by_dimension_uncertainty: np.ndarray
     growth_per_dimension: float | None
     warnings: tuple[str, ...]
+    statistical_uncertainty: float | None = None
 
 
 def correlation_dimension(
@@ -195,14 +232,14 @@ def correlation_dimension(
         )  # fmt: skip
 
     # the binding values in each window: fewest pairs at its low edge, largest C at its top
-    supported = np.all(cs.counts > 0, axis=0)
-    top_counts = cs.counts[-1, supported][: log_r.size]
+    supported = _supported(cs)
+    top_counts = cs.support[-1, supported][: log_r.size]
     top_c = cs.C[-1, supported][region.window - 1 :]
     # counts above a reference-point subsample radius are estimates: no slope window may
     # reach them, so the scaling region always rests on exact counts (issue 3)
     admissible = None
     if cs.subsample_radius is not None:
-        window_top = cs.radii[np.all(cs.counts > 0, axis=0)][region.window - 1 :]
+        window_top = cs.radii[supported][region.window - 1 :]
         admissible = window_top <= cs.subsample_radius
     found = region.find(log_r, slopes, top_counts, top_c, dims, admissible)
 
@@ -227,7 +264,14 @@ def correlation_dimension(
     in_region = slice(lo, hi + 1)
     top = slopes[-k:, in_region]
     value = float(top.mean())
-    uncertainty = float(top.std())
+    # spread of the slopes over m and r, and the statistical error of C(r) carried
+    # through the slope over the whole region (the mean local slope is, to first order,
+    # log(C_hi / C_lo) / log(r_hi / r_lo) between the region's outermost radii), rms over
+    # the top dimensions, added in quadrature
+    spread = float(top.std())
+    across = _increment_errors(cs, supported, hi - lo + region.window - 1)[-k:, lo]
+    statistical = float(np.sqrt(np.mean(across**2)))
+    uncertainty = float(np.hypot(spread, statistical))
     by_dim = slopes[:, in_region].mean(axis=1)
     by_dim_unc = slopes[:, in_region].std(axis=1)
     growth = _growth(dims[-k:], by_dim[-k:])
@@ -265,6 +309,7 @@ def correlation_dimension(
         by_dimension_uncertainty=by_dim_unc,
         growth_per_dimension=growth,
         warnings=tuple(warnings),
+        statistical_uncertainty=statistical,
     )
 
 
@@ -280,3 +325,81 @@ def _growth(dims: np.ndarray, estimates: np.ndarray) -> float | None:
     if dims.size < 2:
         return None
     return float(np.polyfit(dims.astype(float), estimates, 1)[0])
+
+
+# d ln erf(u) / d ln u = 1/2 at u = 0.990: where Gaussian noise of std sigma has halved its
+# contribution to the slope growth, r = 2 * 0.990 * sigma (max norm: each coordinate adds a
+# factor P(|dx| < r) = erf(r / (2 sigma)) to C_m)
+HALF_GROWTH_U = 0.98994
+
+
+@dataclass(frozen=True)
+class NoiseLevel:
+    """Observational noise read from the two-region picture of the local slopes (section 5
+    of Popp & Stelter 1990; Kantz & Schreiber 2004, sec. 6.7): below the noise level the
+    slopes grow with m (C_m ~ r^m, noise fills every dimension), above it they saturate.
+
+    ``crossover``: the radius where the growth per added dimension falls through 1/2 (None
+    when the slopes are saturated down to the smallest radius resolved, ``resolved``).
+    ``sigma``/``uncertainty``: the Gaussian noise standard deviation that puts the
+    crossover there, sigma = crossover / (2 u), d ln erf(u)/d ln u = 1/2 (u = 0.990), and
+    its spread over the pairs of consecutive top dimensions (at least half a radius step).
+    """
+
+    sigma: float | None
+    uncertainty: float | None
+    crossover: float | None
+    resolved: float | None
+
+
+def noise_level(
+    dimension: DimensionEstimate, cs: CorrelationSum, region: ScalingRegion | None = None
+) -> NoiseLevel:
+    """The noise level of :class:`NoiseLevel` from the local slopes of ``dimension``."""
+    region = ScalingRegion() if region is None else region
+    log_r, slopes = dimension.log_r, dimension.local_slopes
+    dims = np.asarray(dimension.dimensions, dtype=float)
+    # the dimensions just above saturation: every one of them sees the noise, and the
+    # lower they are the more pairs they have at small r
+    k = min(region.top_dimensions, dims.size)
+    first = 0
+    if dimension.embedding_dimension is not None:
+        first = int(np.searchsorted(dims, max(dimension.embedding_dimension, 2)))
+    first = min(first, dims.size - k)
+    rows = slice(first, first + k)
+    if log_r.size < 2 or k < 2:
+        return NoiseLevel(None, None, None, None)
+    supported = _supported(cs)
+    top_counts = cs.support[first + k - 1, supported][: log_r.size]
+    usable = top_counts >= region.min_pairs
+    if not usable.any():
+        return NoiseLevel(None, None, None, None)
+    resolved = float(np.exp(log_r[usable][0]))
+    # search below the scaling region (or everywhere without one)
+    top = log_r.size - 1
+    if dimension.scaling_region is not None:
+        top = int(np.searchsorted(log_r, np.log(dimension.scaling_region[0]) + 1e-12))
+    m = dims[rows]
+    weights = (m - m.mean()) / np.sum((m - m.mean()) ** 2)
+    growth = weights @ slopes[rows]  # least-squares growth per dimension, per abscissa
+    pairs = np.diff(slopes[rows], axis=0) / np.diff(m)[:, None]  # consecutive dimensions
+
+    def crossing(g: np.ndarray) -> float | None:
+        # from the top of the search range down: the first fall of g through 1/2
+        for i in range(min(top, log_r.size - 1), 0, -1):
+            if not usable[i - 1]:
+                return None
+            if g[i] < 0.5 <= g[i - 1]:
+                t = (0.5 - g[i]) / (g[i - 1] - g[i])
+                return float(np.exp(log_r[i] + t * (log_r[i - 1] - log_r[i])))
+        return None
+
+    r_c = crossing(growth)
+    if r_c is None:
+        return NoiseLevel(None, None, None, resolved)
+    sigma = r_c / (2.0 * HALF_GROWTH_U)
+    others = [c for c in (crossing(p) for p in pairs) if c is not None]
+    step = float(np.median(np.diff(log_r)))
+    spread = float(np.std(np.array(others) / (2.0 * HALF_GROWTH_U))) if len(others) > 1 else 0.0
+    uncertainty = max(spread, 0.5 * step * sigma)
+    return NoiseLevel(sigma, uncertainty, r_c, resolved)
