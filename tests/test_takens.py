@@ -37,13 +37,13 @@ def test_counts_formula_matches_the_ml_estimate_from_distances():
 
 
 def _henon_sums(n):
-    return correlation_sum(henon(n, seed=1)[:, 0], range(1, 11), 1, r_max=0.5)
+    return correlation_sum(henon(n, seed=1)[:, 0], range(1, 11), 1, r_max=0.5, seed=0)
 
 
 def _lorenz_sums(n):
     x = lorenz(n, seed=1)[:, 0]
     delay = int(estimate_delay(x).samples)
-    return correlation_sum(x, range(1, 11), delay, r_max=15.0)
+    return correlation_sum(x, range(1, 11), delay, r_max=15.0, seed=0)
 
 
 @pytest.mark.parametrize(("sums", "literature"), [(_henon_sums, 1.22), (_lorenz_sums, 2.05)])
