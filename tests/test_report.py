@@ -53,8 +53,13 @@ def test_report_folder_holds_summary_panels_and_html(case, tmp_path):
     series, analysis = case
     out = write_report(analysis, series, tmp_path / "report")
     names = {p.name for p in out.iterdir() if not p.name.startswith(".")}
-    # the Hénon case runs the surrogate test and fits a Lyapunov exponent: every panel draws
-    assert names == {"summary.json", "report.html", *(panel.name for panel in PANELS)}
+    # the Hénon case runs the surrogate test and fits a Lyapunov exponent: every panel draws,
+    # the embedding-dimension one once the pipeline gives an ``embedding`` (Cao E1/E2)
+    drawn = [p for p in PANELS if p.draw(analysis, series) is not None]
+    assert {p.name for p in PANELS} - {p.name for p in drawn} <= (
+        set() if getattr(analysis, "embedding", None) is not None else {"embedding_dimension.png"}
+    )
+    assert names == {"summary.json", "report.html", *(panel.name for panel in drawn)}
     summary = json.loads((out / "summary.json").read_text())
     assert summary == json.loads(json.dumps(summary_dict(analysis, series)))
     assert all(math.isfinite(v) for v in numbers(summary))
@@ -69,7 +74,7 @@ def test_report_folder_holds_summary_panels_and_html(case, tmp_path):
     # design size) from 150 dpi pixels; no external references, no script
     embedded = re.findall(r'width="(\d+)" height="(\d+)" src="data:image/png;base64,([^"]+)"', html)
     assert [base64.b64decode(e) for _, _, e in embedded] == [
-        (out / panel.name).read_bytes() for panel in PANELS
+        (out / panel.name).read_bytes() for panel in drawn
     ]
     for width, height, data in embedded:
         png = base64.b64decode(data)
@@ -91,6 +96,8 @@ def test_every_axis_carries_a_unit(case):
     series, analysis = case
     for panel in PANELS:
         figure = panel.draw(analysis, series)
+        if figure is None:  # nothing to draw (tests/test_report_toolbox.py draws them)
+            continue
         for ax in figure.axes:
             for label in (ax.get_xlabel(), ax.get_ylabel()):
                 assert label, f"{panel.name}: an axis without a label"

@@ -319,6 +319,106 @@ def dimension_panel(analysis, series: Series):
     return figure
 
 
+def _embedding_curves(embedding) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """(m, E1, E2, FNN fraction or None) of an embedding-dimension result: fields ``m``,
+    ``e1``, ``e2`` and optionally ``fnn`` (an array over ``m``, or an object with
+    ``dimensions`` and ``fraction``, as
+    :class:`~chaosmeas.analysis.embedding_dimension.FalseNeighbours`)."""
+    m = np.asarray(embedding.m, dtype=float)
+    e1 = np.asarray(embedding.e1, dtype=float)
+    e2 = np.asarray(embedding.e2, dtype=float)
+    fnn = getattr(embedding, "fnn", None)
+    if fnn is not None and hasattr(fnn, "fraction"):
+        fnn = np.interp(m, np.asarray(fnn.dimensions, float), np.asarray(fnn.fraction, float),
+                        left=np.nan, right=np.nan)  # fmt: skip
+    elif fnn is not None:
+        fnn = np.asarray(fnn, dtype=float)
+        if fnn.size != m.size:
+            fnn = None
+    return m, e1, e2, fnn
+
+
+def embedding_dimension_panel(analysis, series: Series):
+    """Cao's E1(m) and E2(m) (Physica D 110, 43 (1997), eqs. (3) and (5)) and the fraction of
+    false nearest neighbours (Kennel, Brown & Abarbanel, PRA 45, 3403 (1992)) against m,
+    beside the slopes against m: E1 saturating near 1 marks the embedding dimension, E2 = 1
+    at every m marks noise. Draws ``analysis.embedding`` (computed by the pipeline, not
+    here); None when the analysis has none."""
+    embedding = getattr(analysis, "embedding", None)
+    if embedding is None:
+        return None
+    m, e1, e2, fnn = _embedding_curves(embedding)
+    if m.size == 0 or e1.size != m.size or e2.size != m.size:
+        return None
+    figure, ax = _figure()
+    ax.axhline(1.0, color="0.6", lw=0.8, ls=":", label="1: E1 saturated; E2 of noise")
+    ax.plot(m, e1, "o-", ms=4, label="Cao E1(m)")
+    ax.plot(m, e2, "s--", ms=4, label="Cao E2(m)")
+    if fnn is not None:
+        ax.plot(m, fnn, "^-", ms=4, color="C3", label="false nearest neighbours (fraction)")
+    chosen = getattr(embedding, "embedding_dimension", None)
+    if chosen is not None:
+        ax.axvline(float(chosen), color="k", lw=0.8, ls="--", label=f"embedding m = {int(chosen)}")
+    deviation = float(np.nanmax(np.abs(1.0 - e2))) if np.isfinite(e2).any() else float("nan")
+    ax.set_title(f"max |1 - E2| = {number(deviation, 2)} (about 0 for noise)", fontsize=8)
+    ax.set(xlabel="embedding dimension m", ylabel="E1, E2, FNN fraction (dimensionless)")
+    ax.set_xticks(m)
+    ax.set_ylim(bottom=0.0)
+    ax.legend(fontsize=7)
+    return figure
+
+
+RECURRENCE_RATE = 0.05  # the recurrence panel's threshold: a fixed 5 % recurrence rate
+RECURRENCE_WINDOW = 1000  # the recurrence panel shows at most this many delay vectors
+
+
+def _recurrence_dimension(analysis) -> int:
+    """The m of the recurrence plot: where D2 saturated, else Cao's, else 3."""
+    for owner in (analysis.dimension, getattr(analysis, "embedding", None)):
+        m = getattr(owner, "embedding_dimension", None)
+        if m is not None:
+            return int(m)
+    return 3
+
+
+def recurrence_panel(analysis, series: Series):
+    """The recurrence plot (Eckmann, Kamphorst & Ruelle 1987; Marwan et al., Phys. Rep. 438,
+    237 (2007)) of the record's delay vectors (m where D2 saturated, the analysis' delay T)
+    over a stated window, the first :data:`RECURRENCE_WINDOW` vectors, thresholded at the
+    radius of a fixed :data:`RECURRENCE_RATE` within that window; None when the record is
+    too short for a picture."""
+    from chaosmeas.analysis.recurrence import plot_recurrence, recurrence_image
+
+    if series is None:
+        return None
+    m, delay = _recurrence_dimension(analysis), max(1, int(analysis.delay.samples))
+    x = np.asarray(series.values, dtype=float)
+    n_vectors = x.size - (m - 1) * delay
+    shown = min(n_vectors, RECURRENCE_WINDOW)
+    if shown < 10 or np.ptp(x) == 0.0:
+        return None
+    window = x[: shown + (m - 1) * delay]  # the radius is measured on what is shown
+    picture = recurrence_image(window, m, delay, recurrence_rate=RECURRENCE_RATE,
+                               max_points=RECURRENCE_WINDOW)  # fmt: skip
+    figure, ax = _figure()
+    rate = series.sampling_rate
+    if rate:
+        factor, unit = time_scale(shown / rate)
+        plot_recurrence(picture, ax, sampling_rate=rate / factor)
+        ax.set(xlabel=f"t_i [{unit}]", ylabel=f"t_j [{unit}]")
+        span = f"0-{number(shown / rate * factor)} {unit}"
+    else:
+        plot_recurrence(picture, ax)
+        ax.set(xlabel="vector index i [samples]", ylabel="vector index j [samples]")
+        span = f"samples 0-{shown}"
+    ax.set_title(
+        f"ε = {number(picture.radius)} {_unit(series)} ({percent(RECURRENCE_RATE)} "
+        f"recurrence rate), m = {m}, T = {delay}\nwindow: the first {shown} of {n_vectors} "
+        f"delay vectors ({span})", fontsize=8,
+    )  # fmt: skip
+    return figure
+
+
 def fitted_line(estimate, sampling_rate: float | None) -> tuple[np.ndarray, np.ndarray] | None:
     """(k, S) of the least-squares line behind the Lyapunov estimate, over its fit range:
     slope = the exponent, through the mean of S(k) there (as
@@ -443,6 +543,10 @@ PANELS = (
           "figure 15", correlation_integral_panel),
     Panel("dimension_vs_m.png", "Correlation exponent against the embedding dimension m",
           "details", dimension_panel),
+    Panel("embedding_dimension.png", "Embedding dimension: Cao's E1 and E2 and the false "
+          "nearest neighbours against m", "details", embedding_dimension_panel),
+    Panel("recurrence.png", "Recurrence plot of the delay vectors over the window stated "
+          "above it, at a fixed recurrence rate", "details", recurrence_panel),
     Panel("lyapunov_divergence.png", "Divergence of nearby states and the fit that gives "
           "the largest Lyapunov exponent", "details", divergence_panel),
     Panel("surrogates.png", "Surrogate test: the data's statistic against the surrogates'",
