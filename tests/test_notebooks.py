@@ -16,13 +16,14 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"
-# the five notebooks issue 8 asks for
+# the five notebooks issue 8 asks for, and issue 15's
 EXPECTED = (
     "01_violin_string.ipynb",
     "02_model_a_routes.ipynb",
     "03_model_b_period_doubling.ipynb",
     "04_analysing_a_measurement.ipynb",
     "05_accuracy_vs_time.ipynb",
+    "06_toolbox.ipynb",  # issue 15: the toolbox on one measured-style file
 )
 # generous per cell: a notebook takes ~10-30 s on a loaded 2-core machine, but the first
 # run of the suite also compiles the numba kernels
