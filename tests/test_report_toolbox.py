@@ -81,6 +81,15 @@ def test_embedding_panel_takes_a_false_neighbours_result_and_needs_no_fnn(case):
     assert [str(line.get_label()) for line in ax.lines if "false" in str(line.get_label())] == []
 
 
+def test_embedding_panel_takes_a_cao_result_as_it_is(case):
+    series, analysis, _ = case
+    result = cao(series.values, max_dim=6, delay=1)  # dimensions, E1, E2
+    ax = figures.embedding_dimension_panel(with_embedding(analysis, result), series).axes[0]
+    np.testing.assert_array_equal(by_label(ax, "Cao E1").get_xdata(), result.dimensions)
+    np.testing.assert_array_equal(by_label(ax, "Cao E2").get_ydata(), result.E2)
+    assert by_label(ax, "embedding m").get_xdata()[0] == result.embedding_dimension
+
+
 def test_no_embedding_no_panel_and_the_report_shows_it_when_there(case, tmp_path):
     series, analysis, embedding = case
     assert figures.embedding_dimension_panel(with_embedding(analysis, None), series) is None

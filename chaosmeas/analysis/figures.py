@@ -321,12 +321,16 @@ def dimension_panel(analysis, series: Series):
 
 def _embedding_curves(embedding) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     """(m, E1, E2, FNN fraction or None) of an embedding-dimension result: fields ``m``,
-    ``e1``, ``e2`` and optionally ``fnn`` (an array over ``m``, or an object with
-    ``dimensions`` and ``fraction``, as
+    ``e1``, ``e2`` (or ``dimensions``, ``E1``, ``E2`` of a
+    :class:`~chaosmeas.analysis.embedding_dimension.CaoEstimate`) and optionally ``fnn``
+    (an array over ``m``, or an object with ``dimensions`` and ``fraction``, as
     :class:`~chaosmeas.analysis.embedding_dimension.FalseNeighbours`)."""
-    m = np.asarray(embedding.m, dtype=float)
-    e1 = np.asarray(embedding.e1, dtype=float)
-    e2 = np.asarray(embedding.e2, dtype=float)
+
+    def field(name: str, other: str) -> np.ndarray:
+        value = getattr(embedding, name, None)
+        return np.asarray(getattr(embedding, other) if value is None else value, dtype=float)
+
+    m, e1, e2 = field("m", "dimensions"), field("e1", "E1"), field("e2", "E2")
     fnn = getattr(embedding, "fnn", None)
     if fnn is not None and hasattr(fnn, "fraction"):
         fnn = np.interp(m, np.asarray(fnn.dimensions, float), np.asarray(fnn.fraction, float),
