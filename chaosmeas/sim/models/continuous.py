@@ -32,6 +32,7 @@ import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import optimize, special
@@ -194,58 +195,18 @@ def beam_c(
     docstring); :func:`beam_deflection` turns it into the deflection z(x, t) in metres.
     """
     beam = beam or SteelBeam()
-    if not (math.isfinite(normal_force) and normal_force >= 0):
-        raise InputError(f"normal force F_N = {normal_force!r} N: must be a number >= 0")
-    if not (math.isfinite(v0) and v0 > 0):
-        raise InputError(f"belt speed v0 = {v0!r} m/s: must be a number > 0")
+    _check_belt(normal_force, v0)
     omega = beam.angular_frequencies(n_modes)
     contact_row = beam.mode_shapes([beam.contact_position], n_modes)[:, 0]
-    return StickSlipModel(
-        name="beam_C",
-        mass=np.eye(n_modes),
-        damping=np.diag(2.0 * beam.damping_ratio * omega),
-        stiffness=np.diag(omega**2),
-        contacts=contact_row[None, :],
-        normal_load=np.array([float(normal_force)]),
-        v0=float(v0),
-        velocity_scale=1.0,
-        friction=friction,
-        friction_offset=True,
-        forcing=None,
-        eta=None,
-        state_names=_modal_state_names(n_modes),
-        parameters={
-            "FN": float(normal_force),
-            "v0": float(v0),
-            "n_modes": float(n_modes),
-            "length": beam.length,
-            "width": beam.width,
-            "thickness": beam.thickness,
-            "youngs_modulus": beam.youngs_modulus,
-            "density": beam.density,
-            "x_c": beam.contact_position,
-            "x_m": beam.measurement_position,
-            "damping_ratio": beam.damping_ratio,
-        },
+    geometry = _stored_geometry(beam)
+    return _modal_model(
+        "beam_C", omega, beam.damping_ratio, contact_row, normal_force, v0, friction, geometry
     )
 
 
 def beam_of(model: StickSlipModel) -> tuple[SteelBeam, int]:
     """The beam (and number of modes) a beam C model was built from (its parameters)."""
-    if model.name != "beam_C":
-        raise InputError(f"model '{model.name}' is not a beam C model (built by beam_c)")
-    p = model.parameters
-    beam = SteelBeam(
-        length=p["length"],
-        width=p["width"],
-        thickness=p["thickness"],
-        youngs_modulus=p["youngs_modulus"],
-        density=p["density"],
-        contact_position=p["x_c"],
-        measurement_position=p["x_m"],
-        damping_ratio=p["damping_ratio"],
-    )
-    return beam, int(p["n_modes"])
+    return _structure_of(model, "beam_C", SteelBeam)
 
 
 def beam_deflection(model: StickSlipModel, y: np.ndarray, x: float | None = None) -> np.ndarray:
@@ -259,6 +220,71 @@ def beam_deflection(model: StickSlipModel, y: np.ndarray, x: float | None = None
 
 def _modal_state_names(n_modes: int) -> tuple[str, ...]:
     return tuple(name for i in range(1, n_modes + 1) for name in (f"q{i}", f"q{i}_dot"))
+
+
+def _check_belt(normal_force: float, v0: float) -> None:
+    if not (math.isfinite(normal_force) and normal_force >= 0):
+        raise InputError(f"normal force F_N = {normal_force!r} N: must be a number >= 0")
+    if not (math.isfinite(v0) and v0 > 0):
+        raise InputError(f"belt speed v0 = {v0!r} m/s: must be a number > 0")
+
+
+def _modal_model(
+    name: str,
+    omega: np.ndarray,
+    damping_ratio: float,
+    contact_row: np.ndarray,
+    normal_force: float,
+    v0: float,
+    friction: FrictionLaw,
+    geometry: dict[str, float],
+) -> StickSlipModel:
+    """The modal equations of the module docstring: M = I, K = diag(omega^2),
+    C = diag(2 zeta omega), one belt contact with row G = phi(x_c), time in seconds."""
+    n_modes = len(omega)
+    return StickSlipModel(
+        name=name,
+        mass=np.eye(n_modes),
+        damping=np.diag(2.0 * damping_ratio * omega),
+        stiffness=np.diag(omega**2),
+        contacts=contact_row[None, :],
+        normal_load=np.array([float(normal_force)]),
+        v0=float(v0),
+        velocity_scale=1.0,
+        friction=friction,
+        friction_offset=True,
+        forcing=None,
+        eta=None,
+        state_names=_modal_state_names(n_modes),
+        parameters={"FN": float(normal_force), "v0": float(v0), "n_modes": float(n_modes)}
+        | geometry,
+    )
+
+
+# the structure's fields stored under the paper's symbols in a model's parameters
+_PARAMETER_KEYS = {
+    "contact_position": "x_c",
+    "measurement_position": "x_m",
+    "measurement_radius": "r_m",
+}
+
+
+def _stored_geometry(structure: SteelBeam | Plate) -> dict[str, float]:
+    """A beam's or plate's fields as a model's parameters (keys as in :data:`_PARAMETER_KEYS`)."""
+    return {
+        _PARAMETER_KEYS.get(f.name, f.name): getattr(structure, f.name)
+        for f in dataclasses.fields(structure)
+    }
+
+
+def _structure_of(model: StickSlipModel, name: str, kind: type) -> tuple[Any, int]:
+    """The ``kind`` (SteelBeam, Plate) and number of modes model ``name`` was built from."""
+    if model.name != name:
+        what, builder = name.replace("_", " "), name.lower()
+        raise InputError(f"model '{model.name}' is not a {what} model (built by {builder})")
+    p = model.parameters
+    fields = {f.name: p[_PARAMETER_KEYS.get(f.name, f.name)] for f in dataclasses.fields(kind)}
+    return kind(**fields), int(p["n_modes"])
 
 
 # ---------------------------------------------------------------------------------------
@@ -454,62 +480,21 @@ def plate_d(
     are kept: the sin(n theta) partners vanish at the contact and are never excited.
     """
     plate = plate or Plate()
-    if not (math.isfinite(normal_force) and normal_force >= 0):
-        raise InputError(f"normal force F_N = {normal_force!r} N: must be a number >= 0")
-    if not (math.isfinite(v0) and v0 > 0):
-        raise InputError(f"belt speed v0 = {v0!r} m/s: must be a number > 0")
+    _check_belt(normal_force, v0)
     if int(n_modes) != n_modes or not 1 <= n_modes <= 6:
         raise InputError(f"number of plate modes must be 1..6, got {n_modes!r}")
     modes = plate_modes(plate)[: int(n_modes)]
     omega = np.array([m.angular_frequency for m in modes])
     contact_row = np.array([float(m.radial(plate, plate.radius)) for m in modes])
-    parameters = {
-        "FN": float(normal_force),
-        "v0": float(v0),
-        "n_modes": float(n_modes),
-        "radius": plate.radius,
-        "hub_radius": plate.hub_radius,
-        "thickness": plate.thickness,
-        "youngs_modulus": plate.youngs_modulus,
-        "poisson_ratio": plate.poisson_ratio,
-        "density": plate.density,
-        "r_m": plate.measurement_radius,
-        "damping_ratio": plate.damping_ratio,
-    }
-    return StickSlipModel(
-        name="plate_D",
-        mass=np.eye(len(modes)),
-        damping=np.diag(2.0 * plate.damping_ratio * omega),
-        stiffness=np.diag(omega**2),
-        contacts=contact_row[None, :],
-        normal_load=np.array([float(normal_force)]),
-        v0=float(v0),
-        velocity_scale=1.0,
-        friction=friction,
-        friction_offset=True,
-        forcing=None,
-        eta=None,
-        state_names=_modal_state_names(len(modes)),
-        parameters=parameters,
+    geometry = _stored_geometry(plate)
+    return _modal_model(
+        "plate_D", omega, plate.damping_ratio, contact_row, normal_force, v0, friction, geometry
     )
 
 
 def plate_of(model: StickSlipModel) -> tuple[Plate, int]:
     """The plate (and number of modes) a plate D model was built from (its parameters)."""
-    if model.name != "plate_D":
-        raise InputError(f"model '{model.name}' is not a plate D model (built by plate_d)")
-    p = model.parameters
-    plate = Plate(
-        radius=p["radius"],
-        hub_radius=p["hub_radius"],
-        thickness=p["thickness"],
-        youngs_modulus=p["youngs_modulus"],
-        poisson_ratio=p["poisson_ratio"],
-        density=p["density"],
-        measurement_radius=p["r_m"],
-        damping_ratio=p["damping_ratio"],
-    )
-    return plate, int(p["n_modes"])
+    return _structure_of(model, "plate_D", Plate)
 
 
 def plate_deflection(
