@@ -129,6 +129,25 @@ _SINGLE_MASS_STATE = {"x1": any_real("initial displacement"), "x2": any_real("in
 _MASS_UNITS = {"x1": "m", "x2": "m/s", "x3": "m", "x4": "m/s"}
 
 
+def _single_mass_spec(
+    name: str, summary: str, build: Callable, rebuild: Callable, **options: Any
+) -> ModelSpec:
+    """The belt-driven oscillator of eqs. (1)-(9) (violin, model A): one mass, state x1, x2,
+    optional damping, phase tau = omega0 t."""
+    return ModelSpec(
+        name=name,
+        summary=summary,
+        parameters=_SINGLE_MASS,
+        initial=_SINGLE_MASS_STATE,
+        state_units=_MASS_UNITS,
+        build=build,
+        rebuild=rebuild,
+        takes_damping=True,
+        velocity_scale_key="omega0",
+        **options,
+    )
+
+
 def _build_violin(tables, law):
     from chaosmeas.sim.models.paper import violin_model
 
@@ -191,21 +210,28 @@ _STRUCTURE_PARAMETERS = {
 }
 
 
-def _modal_state(n_modes: int) -> dict[str, Key]:
-    return {
-        name: any_real(f"initial modal {'velocity' if name.endswith('_dot') else 'coordinate'}")
-        for i in range(1, n_modes + 1)
-        for name in (f"q{i}", f"q{i}_dot")
-    }
-
-
-def _modal_units(n_modes: int) -> dict[str, str]:
-    # modal coordinates of mass-normalised shapes carry kg^1/2 m (continuous.py)
-    return {
-        name: "kg^1/2 m/s" if name.endswith("_dot") else "kg^1/2 m"
-        for i in range(1, n_modes + 1)
-        for name in (f"q{i}", f"q{i}_dot")
-    }
+def _structure_spec(
+    name: str, summary: str, n_modes: int, build: Callable, rebuild: Callable
+) -> ModelSpec:
+    """A modal structure: state q1, q1_dot, ... in kg^1/2 m (mass-normalised shapes,
+    continuous.py), one belt contact point, time in seconds."""
+    names = [n for i in range(1, n_modes + 1) for n in (f"q{i}", f"q{i}_dot")]
+    return ModelSpec(
+        name=name,
+        summary=summary,
+        parameters=_STRUCTURE_PARAMETERS,
+        initial={
+            n: any_real(f"initial modal {'velocity' if n.endswith('_dot') else 'coordinate'}")
+            for n in names
+        },
+        state_units={n: "kg^1/2 m/s" if n.endswith("_dot") else "kg^1/2 m" for n in names},
+        build=build,
+        rebuild=rebuild,
+        contact="contact point",
+        structure=True,
+        time_label="$t$ / s",
+        time_unit="s",
+    )
 
 
 def _build_beam(tables, law):
@@ -248,29 +274,19 @@ class _Built:
 MODELS: dict[str, ModelSpec] = {
     spec.name: spec
     for spec in (
-        ModelSpec(
-            name="violin",
-            summary="belt-driven spring-mass oscillator, eqs. (1)-(8), autonomous",
-            parameters=_SINGLE_MASS,
-            initial=_SINGLE_MASS_STATE,
-            state_units=_MASS_UNITS,
-            build=_build_violin,
-            rebuild=_rebuild_violin,
-            takes_damping=True,
-            velocity_scale_key="omega0",
+        _single_mass_spec(
+            "violin",
+            "belt-driven spring-mass oscillator, eqs. (1)-(8), autonomous",
+            _build_violin,
+            _rebuild_violin,
             extra_parameters=("damping_ratio",),
         ),
-        ModelSpec(
-            name="A",
-            summary="model A, eq. (9): the oscillator harmonically excited (or not)",
-            parameters=_SINGLE_MASS,
-            initial=_SINGLE_MASS_STATE,
-            state_units=_MASS_UNITS,
-            build=_build_a,
-            rebuild=_rebuild_a,
+        _single_mass_spec(
+            "A",
+            "model A, eq. (9): the oscillator harmonically excited (or not)",
+            _build_a,
+            _rebuild_a,
             takes_excitation=True,
-            takes_damping=True,
-            velocity_scale_key="omega0",
             extra_parameters=("damping_ratio", "u0", "eta"),
         ),
         ModelSpec(
@@ -291,31 +307,19 @@ MODELS: dict[str, ModelSpec] = {
             time_label=r"$\tau = \omega_2 t$ (dimensionless)",
             time_unit="tau = omega2 t (dimensionless; seconds of t for omega2 = 1 rad/s)",
         ),
-        ModelSpec(
-            name="beam_C",
-            summary="beam C, figure 7c: three-mode cantilever rubbed by the belt",
-            parameters=_STRUCTURE_PARAMETERS,
-            initial=_modal_state(3),
-            state_units=_modal_units(3),
-            build=_build_beam,
-            rebuild=_rebuild_beam,
-            contact="contact point",
-            structure=True,
-            time_label="$t$ / s",
-            time_unit="s",
+        _structure_spec(
+            "beam_C",
+            "beam C, figure 7c: three-mode cantilever rubbed by the belt",
+            3,
+            _build_beam,
+            _rebuild_beam,
         ),
-        ModelSpec(
-            name="plate_D",
-            summary="plate D, figure 7d: four-mode annular plate rubbed at the rim",
-            parameters=_STRUCTURE_PARAMETERS,
-            initial=_modal_state(4),
-            state_units=_modal_units(4),
-            build=_build_plate,
-            rebuild=_rebuild_plate,
-            contact="contact point",
-            structure=True,
-            time_label="$t$ / s",
-            time_unit="s",
+        _structure_spec(
+            "plate_D",
+            "plate D, figure 7d: four-mode annular plate rubbed at the rim",
+            4,
+            _build_plate,
+            _rebuild_plate,
         ),
     )
 }
