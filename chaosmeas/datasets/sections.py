@@ -145,12 +145,7 @@ class SectionRow:
     evidence: str
 
     def as_row(self) -> list[str]:
-        def text(value):
-            if value is None:
-                return ""
-            return f"{value:.6g}" if isinstance(value, float) else str(value)
-
-        return [text(getattr(self, key)) for key in MANIFEST_COLUMNS]
+        return [synth.manifest_cell(getattr(self, key)) for key in MANIFEST_COLUMNS]
 
 
 def build_sections(

@@ -167,28 +167,16 @@ def _model_a_generator(name, description, u0, eta):
     model = scene.build_model()
     p = scene.tables["parameters"]
     transient = 2.0 * math.pi / eta * 2000
-    y0 = tuple(scene.y0)
-    return Generator(
-        name=name,
-        kind="model",
-        description=description,
-        parameters={
-            "model": "A",
-            "v0_m_s": p["v0"],
-            "FN_over_c_m": p["FN_over_c"],
-            "omega0_rad_s": p["omega0"],
-            "u0_m": u0,
-            "eta": eta,
-            "friction": _friction_text(model.friction),
-            "observed": "x1",
-            "transient_tau": round(transient, 3),
-            "sample_rate_per_tau": _MODEL_A_SAMPLE_RATE,
-        },
-        make=_model_series(lambda: model, y0, transient, "x1", _MODEL_A_SAMPLE_RATE),
-        model=lambda: model,
-        y0=y0,
-        transient=transient,
-        lyapunov_interval=2.0 * math.pi / eta,
+    parameters = {
+        "model": "A",
+        "v0_m_s": p["v0"],
+        "FN_over_c_m": p["FN_over_c"],
+        "omega0_rad_s": p["omega0"],
+        "u0_m": u0,
+        "eta": eta,
+    }
+    return _paper_model_generator(
+        name, description, scene, model, parameters, transient, _MODEL_A_SAMPLE_RATE, eta
     )
 
 
@@ -196,36 +184,48 @@ def _model_b_generator(name, description, D):
     scene = _paper_scene("model_b", {"parameters.D": D})
     model = scene.build_model()
     p = scene.tables["parameters"]
-    y0 = tuple(scene.y0)
 
     # model B's orbits contract slowly (lambda1 ~ -2e-4 per tau at D = 0.05): after 3000 tau
     # the section points of D = 0.05 still split a period-5 orbit into "period 10" at a
     # tolerance of 1e-6; after 20000 tau they repeat with period 5 to 1e-7
     transient = 20000.0
+    parameters = {
+        "model": "B",
+        "v0_m_s": p["v0"],
+        "FN1_over_c2_m": p["FN1_over_c2"],
+        "FN2_over_c2_m": p["FN2_over_c2"],
+        "kappa": p["kappa"],
+        "gamma": p["gamma"],
+        "delta": p["delta"],
+        "D": D,
+        "omega2_rad_s": p["omega2"],
+    }
+    return _paper_model_generator(
+        name, description, scene, model, parameters, transient, _MODEL_B_SAMPLE_RATE, 1.0
+    )
+
+
+def _paper_model_generator(name, description, scene, model, parameters, transient, rate, eta):
+    """Model A or B observed at x1 from the scene's initial state, after ``transient`` tau,
+    sampled ``rate`` times per tau; Lyapunov blocks of one forcing period 2 pi / eta (the
+    autonomous model B: eta = 1, one natural period 2 pi)."""
+    y0 = tuple(scene.y0)
     return Generator(
         name=name,
         kind="model",
         description=description,
         parameters={
-            "model": "B",
-            "v0_m_s": p["v0"],
-            "FN1_over_c2_m": p["FN1_over_c2"],
-            "FN2_over_c2_m": p["FN2_over_c2"],
-            "kappa": p["kappa"],
-            "gamma": p["gamma"],
-            "delta": p["delta"],
-            "D": D,
-            "omega2_rad_s": p["omega2"],
+            **parameters,
             "friction": _friction_text(model.friction),
             "observed": "x1",
-            "transient_tau": transient,
-            "sample_rate_per_tau": _MODEL_B_SAMPLE_RATE,
+            "transient_tau": round(transient, 3),
+            "sample_rate_per_tau": rate,
         },
-        make=_model_series(lambda: model, y0, transient, "x1", _MODEL_B_SAMPLE_RATE),
+        make=_model_series(lambda: model, y0, transient, "x1", rate),
         model=lambda: model,
         y0=y0,
         transient=transient,
-        lyapunov_interval=2.0 * math.pi,
+        lyapunov_interval=2.0 * math.pi / eta,
     )
 
 
@@ -390,33 +390,42 @@ def _structure_generator(scene_name: str, description: str) -> Generator:
 # ---- references and controls
 
 
-def _reference(name, description, evidence, series, rate, parameters):
+def _series_generator(
+    kind, name, description, series, rate, parameters, label, evidence, **options
+):
+    """A generator of ``series(n, seed)`` in arbitrary units whose label is known a priori."""
+
     def make(n: int, seed: int):
         return series(n, seed), rate, "arb"
 
     return Generator(
         name=name,
-        kind="reference",
+        kind=kind,
         description=description,
         parameters=parameters,
         make=make,
-        reference_label="chaotic",
+        reference_label=label,
         reference_evidence=evidence,
+        **options,
+    )
+
+
+def _reference(name, description, evidence, series, rate, parameters):
+    return _series_generator(
+        "reference", name, description, series, rate, parameters, "chaotic", evidence
     )
 
 
 def _control(name, description, series, parameters, rate=1.0):
-    def make(n: int, seed: int):
-        return series(n, seed), rate, "arb"
-
-    return Generator(
-        name=name,
-        kind="control",
-        description=description,
-        parameters=parameters,
-        make=make,
-        reference_label="noise",
-        reference_evidence="stochastic by construction",
+    return _series_generator(
+        "control",
+        name,
+        description,
+        series,
+        rate,
+        parameters,
+        "noise",
+        "stochastic by construction",
         noise_levels=(0.0,),
     )
 
@@ -761,14 +770,14 @@ class ManifestRow:
     evidence: str
 
     def as_row(self) -> list[str]:
-        def text(value):
-            if value is None:
-                return ""
-            if isinstance(value, float):
-                return f"{value:.6g}"
-            return str(value)
+        return [manifest_cell(getattr(self, key)) for key in MANIFEST_COLUMNS]
 
-        return [text(getattr(self, key)) for key in MANIFEST_COLUMNS]
+
+def manifest_cell(value: object) -> str:
+    """A manifest.csv cell: empty for None (not measured), 6 significant digits for a float."""
+    if value is None:
+        return ""
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
 def build_set(
