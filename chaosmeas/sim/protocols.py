@@ -24,6 +24,7 @@ so a few hundred transient periods can leave a long periodic orbit looking aperi
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -138,24 +139,19 @@ def section_run(
         return SectionRun(empty, np.empty(0), t, y, float(transient))
     if model.forced:
         # one period to spare: the phase of the first point after t0 is at most one away
+        dropped, target = transient, n_points
         t_end = t0 + period_length(model) * (math.ceil(transient) + n_points + 2)
-        run = simulate(
-            model, y0, t_end, t0=t0, options=options, transient=transient, log_events=False,
-            section_target=n_points, **section.engine_arguments(model),
-        )  # fmt: skip
-        points, times = run.section_y[:n_points], run.section_t[:n_points]
     else:
         dropped = _crossings(transient)
-        limit = crossing_time_limit(dropped + n_points) if max_time is None else max_time
-        run = simulate(
-            model, y0, t0 + limit, t0=t0, options=options, transient=dropped,
-            log_events=False, section_target=dropped + n_points,
-            **section.engine_arguments(model),
-        )  # fmt: skip
-        points, times = run.section_y[:n_points], run.section_t[:n_points]
+        target = dropped + n_points
+        t_end = t0 + (crossing_time_limit(target) if max_time is None else max_time)
+    run = simulate(
+        model, y0, t_end, t0=t0, options=options, transient=dropped, log_events=False,
+        section_target=target, **section.engine_arguments(model),
+    )  # fmt: skip
     return SectionRun(
-        points=points,
-        times=times,
+        points=run.section_y[:n_points],
+        times=run.section_t[:n_points],
         final_t=float(run.final_t),
         final_y=run.final_y.copy(),
         transient=float(transient),
@@ -186,14 +182,7 @@ def section_period(
         max_time=max_time,
     )  # fmt: skip
     found = detect_period(run.points, max_period, tol) if len(run.points) >= 2 else None
-    return SectionRun(
-        points=run.points,
-        times=run.times,
-        final_t=run.final_t,
-        final_y=run.final_y,
-        transient=run.transient,
-        period=found,
-    )
+    return dataclasses.replace(run, period=found)
 
 
 def warm_up(
@@ -330,8 +319,6 @@ def with_whole_orbit_blocks(spectrum, model: StickSlipModel, period: int | None)
     section repeats with ``period`` forcing periods (:func:`whole_orbit_blocks`), its
     uncertainty and verdict recomputed from them and a note saying so; unchanged when
     there is no period, the model is autonomous or the run is too short."""
-    from dataclasses import replace
-
     from chaosmeas.sim.lyapunov import classify, uncertainty_of
 
     if not period or not model.forced or not math.isfinite(spectrum.lambda1):
@@ -347,7 +334,7 @@ def with_whole_orbit_blocks(spectrum, model: StickSlipModel, period: int | None)
         f"periodic orbit (p = {period} forcing periods on the section): blocks of "
         f"{n_orbits} whole orbits each"
     )
-    return replace(
+    return dataclasses.replace(
         spectrum,
         block_estimates=blocks,
         uncertainty=uncertainty,
