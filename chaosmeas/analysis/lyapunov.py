@@ -16,6 +16,7 @@ interpreting it (:func:`linear_region`), as in FractalDimensions.jl.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,20 +90,26 @@ class LyapunovEstimate:
 
 
 @njit(cache=True)
+def _successor_distance2(vectors, i, j, k):
+    """|y_{i+k} - y_{j+k}|^2, the squared distance k steps after the pair (i, j)."""
+    d2 = 0.0
+    for c in range(vectors.shape[1]):
+        diff = vectors[i + k, c] - vectors[j + k, c]
+        d2 += diff * diff
+    return d2
+
+
+@njit(cache=True)
 def _accumulate_pair_divergence(vectors, references, neighbours, blocks, n_blocks, max_steps):
     """Sums of ln |y_{i+k} - y_{j+k}| and their counts per block, for pairs (i, j)."""
     sums = np.zeros((n_blocks, max_steps + 1))
     counts = np.zeros((n_blocks, max_steps + 1))
-    m = vectors.shape[1]
     for p in range(references.size):
         i = references[p]
         j = neighbours[p]
         b = blocks[p]
         for k in range(max_steps + 1):
-            d2 = 0.0
-            for c in range(m):
-                diff = vectors[i + k, c] - vectors[j + k, c]
-                d2 += diff * diff
+            d2 = _successor_distance2(vectors, i, j, k)
             # Identical vectors (quantised data) carry no direction to diverge along.
             if d2 > 0.0:
                 sums[b, k] += 0.5 * np.log(d2)
@@ -117,7 +124,6 @@ def _accumulate_ball_divergence(
     """Kantz's sums of ln < |y_{i+k} - y_{j+k}| >_j over neighbourhoods given in CSR form."""
     sums = np.zeros((n_blocks, max_steps + 1))
     counts = np.zeros((n_blocks, max_steps + 1))
-    m = vectors.shape[1]
     for p in range(references.size):
         i = references[p]
         b = blocks[p]
@@ -126,23 +132,29 @@ def _accumulate_ball_divergence(
         for k in range(max_steps + 1):
             total = 0.0
             for q in range(first, last):
-                j = neighbours[q]
-                d2 = 0.0
-                for c in range(m):
-                    diff = vectors[i + k, c] - vectors[j + k, c]
-                    d2 += diff * diff
-                total += np.sqrt(d2)
+                total += np.sqrt(_successor_distance2(vectors, i, neighbours[q], k))
             if total > 0.0:
                 sums[b, k] += np.log(total / (last - first))
                 counts[b, k] += 1.0
     return sums, counts
 
 
-def _mean_curves(sums: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _divergence(
+    method: str,
+    sums: np.ndarray,
+    counts: np.ndarray,
+    references: np.ndarray,
+    vectors,
+    theiler,
+    seed,
+) -> Divergence:
+    """S(k) overall and per block from the kernels' sums and counts, with the saturation
+    level of unrelated pairs (:func:`_saturation_level`)."""
     with np.errstate(invalid="ignore", divide="ignore"):
-        blocks = sums / counts
+        per_block = sums / counts
         overall = sums.sum(axis=0) / counts.sum(axis=0)
-    return overall, blocks
+    level = _saturation_level(vectors, theiler, np.random.default_rng(seed))
+    return Divergence(method, overall, per_block, level, int(references.size))
 
 
 def _saturation_level(vectors: np.ndarray, theiler: int, rng: np.random.Generator) -> float:
@@ -204,9 +216,7 @@ def rosenstein_divergence(
     sums, counts = _accumulate_pair_divergence(
         vectors, references, nearest[references], blocks, N_BLOCKS, max_steps
     )
-    overall, per_block = _mean_curves(sums, counts)
-    level = _saturation_level(vectors, theiler, np.random.default_rng(seed))
-    return Divergence("rosenstein", overall, per_block, level, int(references.size))
+    return _divergence("rosenstein", sums, counts, references, vectors, theiler, seed)
 
 
 def kantz_divergence(
@@ -244,9 +254,7 @@ def kantz_divergence(
     sums, counts = _accumulate_ball_divergence(
         vectors, references, offsets, neighbours, blocks, N_BLOCKS, max_steps
     )
-    overall, per_block = _mean_curves(sums, counts)
-    level = _saturation_level(vectors, theiler, np.random.default_rng(seed))
-    return Divergence("kantz", overall, per_block, level, int(references.size))
+    return _divergence("kantz", sums, counts, references, vectors, theiler, seed)
 
 
 # ---------------------------------------------------------------------------------------
@@ -344,32 +352,25 @@ def _estimate(
     scale, unit = _unit(sampling_rate)
     region = linear_region(divergence, window)
     if region is None:
-        estimate = LyapunovEstimate(
-            value=None,
-            uncertainty=None,
-            unit=unit,
-            method=divergence.method,
-            fit_range=None,
-            divergence=divergence.log_divergence,
-            cross_check=None,
-            reliable=False,
-            warnings=(
-                f"{divergence.method}: the divergence curve has no linear stretch below "
-                "saturation (it saturates at once, as for noise, or bends throughout); "
-                "no exponent is given",
-            ),
+        value = uncertainty = fit_range = None
+        warnings: tuple[str, ...] = (
+            f"{divergence.method}: the divergence curve has no linear stretch below "
+            "saturation (it saturates at once, as for noise, or bends throughout); "
+            "no exponent is given",
         )
-        return estimate, None
+    else:
+        value, uncertainty = region.slope * scale, region.uncertainty * scale
+        fit_range, warnings = (region.start, region.stop), ()
     estimate = LyapunovEstimate(
-        value=region.slope * scale,
-        uncertainty=region.uncertainty * scale,
+        value=value,
+        uncertainty=uncertainty,
         unit=unit,
         method=divergence.method,
-        fit_range=(region.start, region.stop),
+        fit_range=fit_range,
         divergence=divergence.log_divergence,
         cross_check=None,
-        reliable=True,
-        warnings=(),
+        reliable=region is not None,
+        warnings=warnings,
     )
     return estimate, region
 
@@ -499,16 +500,8 @@ def largest_lyapunov(
                 f"Rosenstein ({main.value:.4g} +- {main.uncertainty:.2g} {main.unit}) and "
                 f"Kantz ({check.value:.4g} +- {check.uncertainty:.2g}) disagree"
             )
-    return LyapunovEstimate(
-        value=main.value,
-        uncertainty=main.uncertainty,
-        unit=main.unit,
-        method="rosenstein",
-        fit_range=main.fit_range,
-        divergence=divergence.log_divergence,
-        cross_check=check.value,
-        reliable=reliable,
-        warnings=tuple(warnings),
+    return dataclasses.replace(
+        main, cross_check=check.value, reliable=reliable, warnings=tuple(warnings)
     )
 
 
