@@ -14,27 +14,8 @@ import argparse
 import io
 import sys
 
+from chaosmeas.cli.arguments import non_negative_int, positive_int
 from chaosmeas.errors import InputError
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
 
 
 def register(subparsers) -> None:
@@ -54,16 +35,16 @@ def register(subparsers) -> None:
     parser.add_argument(
         "--method", choices=("projective", "simple"), default="projective", help="(projective)"
     )
-    parser.add_argument("--dim", type=_positive_int, default=7, help="embedding dimension (7)")
-    parser.add_argument("--delay", type=_positive_int, default=1, help="delay in samples (1)")
+    parser.add_argument("--dim", type=positive_int, default=7, help="embedding dimension (7)")
+    parser.add_argument("--delay", type=positive_int, default=1, help="delay in samples (1)")
     parser.add_argument(
-        "--manifold-dim", type=_positive_int, default=2, help="local manifold dimension q (2)"
+        "--manifold-dim", type=positive_int, default=2, help="local manifold dimension q (2)"
     )
-    parser.add_argument("--neighbours", type=_positive_int, default=15, help="per vector (15)")
-    parser.add_argument("--passes", type=_positive_int, default=3, help="passes (3)")
+    parser.add_argument("--neighbours", type=positive_int, default=15, help="per vector (15)")
+    parser.add_argument("--passes", type=positive_int, default=3, help="passes (3)")
     parser.add_argument(
         "--theiler",
-        type=_non_negative_int,
+        type=non_negative_int,
         help="Theiler window in samples (default: the delay chosen for the correlation "
         "analysis, 1 for map-like data)",
     )
