@@ -36,7 +36,6 @@ names the key and how to fix it; misspelt names get the nearest valid one sugges
 from __future__ import annotations
 
 import copy
-import difflib
 import math
 import tomllib
 from collections.abc import Mapping
@@ -52,6 +51,7 @@ from chaosmeas.sim.measurement import EFFECTS, MeasurementChain
 from chaosmeas.sim.models.registry import (
     Key,
     any_real,
+    did_you_mean,
     model_names,
     model_spec,
     non_negative,
@@ -335,10 +335,9 @@ def load_scene(path_or_name: str | Path) -> Scene:
         if str(path_or_name) in (name, f"{name}.toml") and name in bundled_scenes():
             bundled = resources.files("chaosmeas") / "scenes" / f"{name}.toml"
             return loads_scene(bundled.read_text(encoding="utf-8"), source=f"{name}.toml")
-        hint = _nearest(name, bundled_scenes())
         raise SceneError(
             f"scene {str(path_or_name)!r} is neither a file nor a bundled scene"
-            + (f"; did you mean {hint!r}?" if hint else "")
+            + did_you_mean(name, bundled_scenes())
             + f" (bundled: {', '.join(bundled_scenes())})"
         )
     if path.is_dir():
@@ -438,19 +437,10 @@ def parse_assignment(text: str) -> tuple[str, Any]:
 # --------------------------------------------------------------------------------------
 # validation helpers
 # --------------------------------------------------------------------------------------
-def _nearest(name: str, candidates) -> str | None:
-    match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
-    if not match:
-        lowered = {c.lower(): c for c in candidates}
-        return lowered.get(name.lower())
-    return match[0]
-
-
 def _unknown(where: str, key: str, valid, place: str) -> None:
-    hint = _nearest(key, valid)
     raise SceneError(
         f"{where}: unknown key {key!r} {place}"
-        + (f"; did you mean {hint!r}?" if hint else "")
+        + did_you_mean(key, valid)
         + f" (valid: {', '.join(valid)})"
     )
 
@@ -509,10 +499,9 @@ def _friction(where: str, given: Mapping[str, Any]) -> dict[str, Any]:
         raise SceneError(f'{where}: missing key "law" in [friction]; add law = "I" or "II"')
     law = given["law"]
     if law not in FRICTION_LAWS:
-        hint = _nearest(str(law), FRICTION_LAWS)
         raise SceneError(
             f"{where}: friction.law = {law!r} is not a friction law"
-            + (f"; did you mean {hint!r}?" if hint else "")
+            + did_you_mean(law, FRICTION_LAWS)
             + ' (law "I": static/kinetic, law "II": falling characteristic of figure 3b)'
         )
     rest = {k: v for k, v in given.items() if k != "law"}
@@ -574,11 +563,10 @@ def _measurement(
     observables = _observables(model)
     measurable = (*model_spec(model).state_names, *observables)
     if quantity not in measurable:
-        hint = _nearest(quantity, measurable)
         raise SceneError(
             f"{where}: measurement.quantity = {quantity!r} is neither a state nor an "
             f"observable of model {model}"
-            + (f"; did you mean {hint!r}?" if hint else "")
+            + did_you_mean(quantity, measurable)
             + f" (measurable: {', '.join(measurable)})"
         )
     # an observable is taken at a position the scene names (metres, radians); a state is not
@@ -604,10 +592,9 @@ def _measurement(
             )
         name = entry["effect"]
         if name not in _EFFECT_KEYS:
-            hint = _nearest(str(name), _EFFECT_KEYS)
             raise SceneError(
                 f"{where}: {label}: unknown effect {name!r}"
-                + (f"; did you mean {hint!r}?" if hint else "")
+                + did_you_mean(name, _EFFECT_KEYS)
                 + f" (effects: {', '.join(_EFFECT_KEYS)})"
             )
         params = {k: v for k, v in entry.items() if k != "effect"}
@@ -659,10 +646,9 @@ def _resolve(scene: Scene, name: str) -> str:
         # is validated like the file, so an incomplete table is still refused
         return f"{accepted[0]}.{name}"
     every = sorted({k for keys in schemas.values() for k in keys})
-    hint = _nearest(name, every)
     raise SceneError(
         f"{where}: model {model} has no parameter {name!r}"
-        + (f"; did you mean {hint!r}?" if hint else "")
+        + did_you_mean(name, every)
         + f" (parameters: {', '.join(scene.param_names())})"
     )
 

@@ -25,6 +25,7 @@ __all__ = [
     "Key",
     "ModelSpec",
     "any_real",
+    "did_you_mean",
     "model_names",
     "model_spec",
     "non_negative",
@@ -334,15 +335,20 @@ def model_spec(name: str, where: str = "scene") -> ModelSpec:
     """The :class:`ModelSpec` called ``name``, or a SceneError suggesting the nearest."""
     if isinstance(name, str) and name in MODELS:
         return MODELS[name]
-    match = difflib.get_close_matches(str(name), list(MODELS), n=1, cutoff=0.6)
-    lowered = {m.lower(): m for m in MODELS}
-    hint = match[0] if match else lowered.get(str(name).lower())
     choices = ", ".join(f'"{m}"' for m in MODELS)
     raise SceneError(
-        f"{where}: model = {name!r} is not a model"
-        + (f"; did you mean {hint!r}?" if hint else "")
-        + f" (choose {choices})"
+        f"{where}: model = {name!r} is not a model{did_you_mean(name, MODELS)} (choose {choices})"
     )
+
+
+def did_you_mean(name: object, candidates) -> str:
+    """``"; did you mean 'X'?"`` for the candidate nearest to ``name`` (difflib ratio >= 0.6,
+    else one that differs only in case), or ``""`` when none is near: the hint of every
+    refusal of a misspelt scene name, key, model, law or effect."""
+    text = str(name)
+    match = difflib.get_close_matches(text, list(candidates), n=1, cutoff=0.6)
+    hint = match[0] if match else {c.lower(): c for c in candidates}.get(text.lower())
+    return f"; did you mean {hint!r}?" if hint else ""
 
 
 _FRICTION_KEYS = {"mu0": "mu0", "mu": "mu", "mu1": "mu1", "lambda": "lam", "lam": "lam"}
