@@ -89,7 +89,7 @@ class LyapunovEstimate:
 # computing S(k)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _successor_distance2(vectors, i, j, k):
     """|y_{i+k} - y_{j+k}|^2, the squared distance k steps after the pair (i, j)."""
     d2 = 0.0
