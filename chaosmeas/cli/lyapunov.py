@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from chaosmeas.cli.arguments import add_scene_overrides, scene_with_overrides
 from chaosmeas.cli.simulate import TRANSIENT_HELP
 from chaosmeas.errors import InputError
 
@@ -55,23 +56,8 @@ def register(subparsers) -> None:
         help="saltation (any model) or eq19 (model A, law I, small u0)",
     )
     cmd.add_argument("--json", help="write the result as JSON to this file")
-    cmd.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="override a scene value (repeatable): eta=2.2, D=0.05",
-    )
+    add_scene_overrides(cmd, "override a scene value (repeatable): eta=2.2, D=0.05")
     cmd.set_defaults(func=run_lyapunov)
-
-
-def _scene(args):
-    from chaosmeas.sim.scene import load_scene, parse_assignment
-
-    scene = load_scene(args.scene)
-    if args.set:
-        scene = scene.with_overrides(dict(parse_assignment(item) for item in args.set))
-    return scene
 
 
 def _check(args) -> None:
@@ -85,7 +71,7 @@ def _check(args) -> None:
 
 def run_lyapunov(args) -> int:
     _check(args)
-    scene = _scene(args)
+    scene = scene_with_overrides(args)
     model = scene.build_model()
     if args.method == "eq19":
         from chaosmeas.sim.eq19 import eq19_spectrum

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from chaosmeas.cli.arguments import add_scene_overrides, scene_with_overrides
 from chaosmeas.cli.simulate import TRANSIENT_HELP
 from chaosmeas.errors import InputError
 from chaosmeas.scale.maps import MapSettings
@@ -82,13 +83,7 @@ def register(subparsers) -> None:
         default=defaults.chunk_size,
         help=f"grid points per Dask task and per part file (default {defaults.chunk_size})",
     )
-    cmd.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="override a scene value for the whole map (repeatable)",
-    )
+    add_scene_overrides(cmd, "override a scene value for the whole map (repeatable)")
     cmd.add_argument("--no-progress", action="store_true", help="no progress bar")
     cmd.set_defaults(func=run_map)
 
@@ -96,12 +91,9 @@ def register(subparsers) -> None:
 def run_map(args) -> int:
     from chaosmeas.scale import dask_client, require_dask
     from chaosmeas.scale.maps import compute_map, map_figure, parse_axis, read_map
-    from chaosmeas.sim.scene import load_scene, parse_assignment
 
     require_dask("chaosmeas map")
-    scene = load_scene(args.scene)
-    if args.set:
-        scene = scene.with_overrides(dict(parse_assignment(item) for item in args.set))
+    scene = scene_with_overrides(args)
     x, y = parse_axis(args.x, scene), parse_axis(args.y, scene)
     settings = MapSettings(
         quantities=tuple(q.strip() for q in args.quantity.split(",") if q.strip()),

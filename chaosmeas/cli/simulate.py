@@ -22,8 +22,10 @@ import math
 from collections import Counter
 from pathlib import Path
 
+from chaosmeas.cli.arguments import add_scene_overrides, scene_with_overrides
 from chaosmeas.errors import InputError
 
+_SET_HELP = "override a scene value (repeatable): eta=2.2, excitation.u0=0.3, D=0.05"
 # what --transient counts (chaosmeas.sim.protocols), in the words of every command's --help
 # (simulate, bifurcation, lyapunov, map)
 TRANSIENT_HELP = (
@@ -74,7 +76,7 @@ def register(subparsers) -> None:
         "peak at 90 %% of full scale)",
     )
     sim.add_argument("--plot", help="write a PNG: time history, phase plane, section")
-    _add_set(sim)
+    add_scene_overrides(sim, _SET_HELP)
     _add_tolerance(sim)
     sim.set_defaults(func=run_simulate)
 
@@ -117,7 +119,7 @@ def register(subparsers) -> None:
         "(forcing periods, or natural periods 2 pi for autonomous scenes) with the "
         "saltation method, and plot it under the diagram",
     )
-    _add_set(bif)
+    add_scene_overrides(bif, _SET_HELP)
     _add_tolerance(bif)
     bif.set_defaults(func=run_bifurcation)
 
@@ -154,25 +156,6 @@ def _options(scene, args):
             raise InputError(f"--rtol must be a number between 0 and 1, got {rtol}")
         options = replace(options, rtol=rtol, atol=rtol * 1e-2)
     return options
-
-
-def _add_set(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="override a scene value (repeatable): eta=2.2, excitation.u0=0.3, D=0.05",
-    )
-
-
-def _scene(args):
-    from chaosmeas.sim.scene import load_scene, parse_assignment
-
-    scene = load_scene(args.scene)
-    if args.set:
-        scene = scene.with_overrides(dict(parse_assignment(item) for item in args.set))
-    return scene
 
 
 def _positive(name: str, value: float | None) -> None:
@@ -218,7 +201,7 @@ def run_simulate(args) -> int:
     from chaosmeas.io.write import wav_rate
     from chaosmeas.sim.protocols import record
 
-    scene = _scene(args)
+    scene = scene_with_overrides(args)
     _positive("--duration", args.duration)
     _positive("--rate", args.rate)
     _transient(args.transient)
@@ -425,7 +408,7 @@ def run_bifurcation(args) -> int:
 
     from chaosmeas.sim.sweep import sweep_scenes
 
-    scene = _scene(args)
+    scene = scene_with_overrides(args)
     name = scene.resolve(args.param)
     table = name.split(".")[0]
     if table in ("integrator", "simulation"):
