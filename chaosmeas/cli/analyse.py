@@ -14,6 +14,7 @@ import os
 import sys
 import traceback
 
+from chaosmeas.cli.arguments import non_negative_int, positive_float, positive_int
 from chaosmeas.errors import InputError
 from chaosmeas.presets import ANALYSIS_PRESETS, PRESET_NAMES, help_text
 
@@ -41,7 +42,7 @@ def register(subparsers) -> None:
         help="channel (WAV/FLAC: 0-based INDEX or left/right; TDMS: GROUP/CHANNEL or a "
         "channel name; UFF58: record INDEX or name); repeatable, or 'all'",
     )
-    source.add_argument("--rate", type=_positive_float, help="sampling rate in Hz")
+    source.add_argument("--rate", type=positive_float, help="sampling rate in Hz")
     source.add_argument(
         "--rate-variable",
         metavar="NAME",
@@ -63,14 +64,14 @@ def register(subparsers) -> None:
     source.add_argument("--detrend", action="store_true", help="remove a least-squares line")
     source.add_argument(
         "--max-samples",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         help="read at most this many samples (default 2000000)",
     )
     method = parser.add_argument_group("analysis")
-    method.add_argument("--delay", type=_positive_int, help="delay T in samples (default: chosen)")
-    method.add_argument("--max-dim", type=_positive_int, default=10, help="largest m (default 10)")
-    method.add_argument("--theiler", type=_non_negative_int, help="Theiler window in samples")
+    method.add_argument("--delay", type=positive_int, help="delay T in samples (default: chosen)")
+    method.add_argument("--max-dim", type=positive_int, default=10, help="largest m (default 10)")
+    method.add_argument("--theiler", type=non_negative_int, help="Theiler window in samples")
     method.add_argument("--norm", choices=("max", "euclidean"), default="max")
     method.add_argument("--seed", type=int, default=0, help="seed of the surrogates (default 0)")
     method.add_argument(
@@ -251,33 +252,3 @@ class _ProgressBar:
     def __exit__(self, *exc_info) -> None:
         if self.bar is not None:
             self.bar.close()
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
