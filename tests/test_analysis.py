@@ -83,6 +83,25 @@ def test_white_noise_is_called_noise_for_the_paper_s_reason():
     assert a.dimension.growth_per_dimension > 0.5
 
 
+def test_cao_e2_is_computed_bounded_and_in_the_table_and_the_json(henon_analysis):
+    from chaosmeas.analysis.pipeline import CAO_MAX_DIM, CAO_MAX_VECTORS
+
+    a = analyse(rs.ar1(8000, 0.9, seed=4))
+    e = a.embedding
+    assert e is not None and e.n_vectors <= CAO_MAX_VECTORS and e.dimensions[-1] <= CAO_MAX_DIM
+    assert e.e2_deviation < 0.1 and a.verdict.row("embedding").backs("noise", "weak")
+    entry = json.loads(json.dumps(a.to_dict(), allow_nan=False))["embedding"]
+    assert entry["computed"] and len(entry["E2"]) == len(entry["dimensions"])
+    assert entry["e2_deviation"] == pytest.approx(e.e2_deviation)
+    # Hénon's E2 is far from 1, which supports nothing (linear noise can depart as far)
+    h = henon_analysis.verdict.row("embedding")
+    assert h.value > 0.5 and h.supports == "none"
+    # points that repeat have no neighbour at a positive distance: not computed
+    cycle = analyse(np.tile([0.1, 0.7, -0.4], 2000), config=AnalysisConfig(lyapunov=False))
+    assert cycle.verdict.period == 3 and cycle.embedding is None
+    assert cycle.to_dict()["embedding"] == {"computed": False}
+
+
 def test_noisy_limit_cycle_is_regular():
     a = analyse(rs.noisy_limit_cycle(10000, noise=0.05))
     assert a.verdict.label == "regular", a.verdict.reasons

@@ -9,7 +9,7 @@ from chaosmeas.analysis.kind import Period
 from chaosmeas.analysis.lyapunov import LyapunovEstimate
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
 from chaosmeas.analysis.surrogates import SurrogateTest
-from chaosmeas.analysis.verdict import Evidence, Verdict, decide, needs_surrogates
+from chaosmeas.analysis.verdict import Evidence, Verdict, VerdictRules, decide, needs_surrogates
 from chaosmeas.datasets import reference_systems as rs
 
 M = np.arange(1, 11)
@@ -304,6 +304,11 @@ def test_cao_e2_is_a_row_of_the_table_and_a_second_witness_for_noise():
     assert v.label == "noise" and any("Cao's E2" in r for r in v.reasons)
     henon_cao = cao(rs.henon(3000)[:, 0], 6, 1)
     v = decide(slow, None, BROADBAND, 10000, cao=henon_cao)
-    assert v.row("embedding").backs("deterministic") and v.label == "undetermined"
+    # far from 1 says nothing: linear noise with a chaotic spectrum departs as far
+    row = v.row("embedding")
+    assert row.supports == "none" and row.value > 0.5 and v.label == "undetermined"
+    # the one threshold: just below it noise, just above it nothing
+    rules = VerdictRules(e2_noise_deviation=noise_cao.e2_deviation)
+    assert decide(slow, None, BROADBAND, 10000, rules, cao=noise_cao).label == "undetermined"
     # without the estimate the row is there and says nothing
     assert decide(slow, None, BROADBAND, 10000).row("embedding").supports == "none"

@@ -11,6 +11,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
+from warnings import catch_warnings, simplefilter
 
 import numpy as np
 
@@ -29,6 +30,7 @@ from chaosmeas.analysis.dimension import (
     noise_level,
 )
 from chaosmeas.analysis.embedding import as_series, minimum_length
+from chaosmeas.analysis.embedding_dimension import CaoEstimate, cao
 from chaosmeas.analysis.kind import RecordKind, detect_kind
 from chaosmeas.analysis.lyapunov import LyapunovEstimate, largest_lyapunov
 from chaosmeas.analysis.noise_reduction import (
@@ -48,6 +50,12 @@ __all__ = ["Analysis", "AnalysisConfig", "analyse", "fitting_embedding", "minimu
 # at least this many delay vectors outside the Theiler window: below, C(r) at m = M has
 # too few pairs for any slope
 MIN_VECTORS = 200
+
+# Cao's E1/E2 (evidence "embedding") on at most this many delay vectors of the strided
+# record, for d = 1..min(max_dim, CAO_MAX_DIM): ~0.4 s for white noise (the worst case of
+# the neighbour search), where E2's own scatter is ~0.02, well below the 0.1 of the rule
+CAO_MAX_VECTORS = 5000
+CAO_MAX_DIM = 6
 
 
 @dataclass(frozen=True)
@@ -131,6 +139,7 @@ class Analysis:
     kind: RecordKind | None = None
     noise_reduction: NoiseReduction | None = None  # issue 15: config.denoise
     stationarity: StationarityTest | None = None
+    embedding: CaoEstimate | None = None  # Cao's E1/E2, the verdict's "embedding" row
     # (label, D2, uncertainty, first sample, stop sample) of the two parts of a flagged record
     parts: tuple[tuple, ...] = ()
     stride: int = 1
@@ -213,6 +222,7 @@ class Analysis:
                 "frequency_unit": "Hz" if rate else "cycles/sample",
             },
             "lyapunov": _lyapunov_dict(self.lyapunov, rate),
+            "embedding": _embedding_dict(self.embedding),
             "kind": _kind_dict(self.kind),
             "period": getattr(self.verdict, "period", None),
             "evidence": [
@@ -235,6 +245,24 @@ def _lyapunov_dict(estimate: LyapunovEstimate | None, rate: float | None) -> dic
     if estimate is None:
         return {"value": None, "uncertainty": None, "unit": "1/s" if rate else "1/sample"}
     return estimate.as_dict()
+
+
+def _embedding_dict(estimate: CaoEstimate | None) -> dict:
+    """The ``embedding`` entry: Cao's E1(d) and E2(d), or ``computed: false``."""
+    if estimate is None:
+        return {"computed": False}
+    return {
+        "computed": True,
+        "dimensions": [int(d) for d in estimate.dimensions],
+        "E1": _floats(estimate.E1),
+        "E2": _floats(estimate.E2),
+        "e2_deviation": estimate.e2_deviation,
+        "embedding_dimension": estimate.embedding_dimension,
+        "saturation_tolerance": estimate.saturation_tolerance,
+        "delay": int(estimate.delay),
+        "theiler": int(estimate.theiler),
+        "n_vectors": int(estimate.n_vectors),
+    }
 
 
 def _stationarity_dict(test: StationarityTest | None, parts: tuple) -> dict:
@@ -514,6 +542,14 @@ def analyse(
         warnings.extend(f"Lyapunov exponent: {w}" for w in lyapunov.warnings)
     tick("lyapunov", start)
 
+    # 5a'. Cao's E2 (Cao 1997): at 1 for noise; not of points that repeat (their nearest
+    # neighbours at a positive distance are missing)
+    start = time.perf_counter()
+    embedding = None
+    if record_kind.period is None:
+        embedding = _cao(record, tau_e, theiler_e, config.max_dim, warnings)
+    tick("embedding", start)
+
     # 5b. surrogates, when they can change the verdict
     start = time.perf_counter()
     report("surrogates", 0.9)
@@ -563,7 +599,7 @@ def analyse(
     report("verdict", 0.99)
     verdict = decide(
         dimension, test, spectrum, record.size, config.rules,
-        lyapunov=lyapunov, kind=record_kind.kind, period=record_kind.period,
+        lyapunov=lyapunov, kind=record_kind.kind, period=record_kind.period, cao=embedding,
     )  # fmt: skip
     tick("verdict", start)
 
@@ -593,6 +629,7 @@ def analyse(
         kind=record_kind,
         noise_reduction=noise_reduction,
         stationarity=test_st,
+        embedding=embedding,
         parts=parts,
         stride=stride,
         noise_level=noise.sigma,
@@ -646,6 +683,24 @@ def _stationarity_check(x, rate, config, test: StationarityTest, verdict):
         f"parts disagree about {what}; the whole record gave {verdict.label}"
     )
     return replace(verdict, label="undetermined", reasons=(*verdict.reasons, reason)), tuple(parts)
+
+
+def _cao(x, tau, theiler, max_dim, warnings) -> CaoEstimate | None:
+    """Cao's E1/E2 on the first ``CAO_MAX_VECTORS`` delay vectors of ``x``; None (with a
+    warning) when the record is too short or too many of its points repeat exactly."""
+    d_max = int(min(max_dim, CAO_MAX_DIM))
+    segment = x[: CAO_MAX_VECTORS + (d_max + 1) * tau]
+    try:
+        with np.errstate(all="ignore"), catch_warnings():
+            simplefilter("ignore", RuntimeWarning)  # the mean of no neighbours: NaN below
+            estimate = cao(segment, d_max, tau, theiler=theiler)
+    except InputError as exc:
+        warnings.append(f"Cao's E2 was not computed: {exc}")
+        return None
+    if not (np.all(np.isfinite(estimate.E1)) and np.all(np.isfinite(estimate.E2))):
+        warnings.append("Cao's E2 was not computed: too many points repeat exactly")
+        return None
+    return estimate
 
 
 def _correlation_sums(x, tau, theiler, config: AnalysisConfig, progress) -> CorrelationSum:

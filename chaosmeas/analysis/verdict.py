@@ -28,9 +28,11 @@ Kantz & Schreiber (2004):
   from a reliable estimate (Rosenstein and Kantz agree, a long linear region), supports
   ``chaotic`` strongly; positive but unreliable, weakly; negative beyond its error,
   ``regular`` weakly; otherwise nothing.
-* ``embedding``: Cao's E2 (~1 at every d for noise): close to 1 supports ``noise``
-  weakly, far from it ``deterministic`` weakly; ``none`` when not computed (the pipeline
-  does not run it yet; :func:`decide` takes it as ``cao=``).
+* ``embedding``: Cao's (1997) E2 (= 1 at every d for noise): max_d |1 - E2| below
+  ``e2_noise_deviation`` supports ``noise`` weakly; above it nothing, because linear
+  noise with the spectrum of a chaotic signal departs from 1 as far as the signal does
+  (measured on the labelled set: 0.019-0.567 for noise, its FT/IAAFT surrogates of
+  Roessler and Mackey-Glass among them, 0.513-0.999 regular, 0.454-0.984 chaotic).
 
 The rules that turn the table into a label are written once, in :func:`weigh`, in this
 order:
@@ -161,8 +163,8 @@ class VerdictRules:
     positive (or negative) beyond its error when it exceeds this many times its
     uncertainty (3, as the labels of the synthetic set are earned). ``min_samples``:
     records shorter than this are undetermined whatever the numbers say.
-    ``e2_noise_deviation`` / ``e2_deterministic_deviation``: Cao's max |1 - E2| below
-    which the embedding row supports noise, above which determinism.
+    ``e2_noise_deviation``: Cao's max |1 - E2| below which the embedding row supports
+    noise (above it the row supports nothing: module docstring).
     """
 
     noise_growth: float = 0.5
@@ -174,7 +176,6 @@ class VerdictRules:
     lyapunov_sigmas: float = 3.0
     min_samples: int = 1000
     e2_noise_deviation: float = 0.1
-    e2_deterministic_deviation: float = 0.3
 
 
 # the integer readings of D2 per record kind (module docstring, ``dimension``)
@@ -377,11 +378,11 @@ def lyapunov_evidence(
 
 
 def embedding_evidence(cao: CaoEstimate | None, rules: VerdictRules) -> Evidence:
-    """Cao's (1997) E2 (:func:`chaosmeas.analysis.embedding_dimension.cao`): E2 = 1 at
-    every d for a random series, so max_d |1 - E2| below ``e2_noise_deviation`` supports
-    ``noise`` weakly and above ``e2_deterministic_deviation`` ``deterministic`` weakly
-    (measured in tests/test_embedding_dimension.py: white and AR(1) noise < 0.1, Henon
-    > 0.5, Lorenz > 0.3). The pipeline does not compute it yet: ``none`` then."""
+    """Cao's (1997) E2 (:func:`chaosmeas.analysis.embedding_dimension.cao`, eqs. (4)-(5)):
+    E2(d) = 1 at every d for a random series, so max_d |1 - E2| below
+    ``e2_noise_deviation`` supports ``noise`` weakly. A larger deviation supports nothing:
+    linearly correlated noise departs from 1 as far as deterministic data do (module
+    docstring), so only the small deviation is safe evidence."""
     if cao is None:
         return Evidence(
             "embedding", "none", "none", None, "no embedding-dimension test (Cao's E2) was run"
@@ -397,11 +398,11 @@ def embedding_evidence(cao: CaoEstimate | None, rules: VerdictRules) -> Evidence
         return Evidence(
             "embedding", "noise", "weak", dev, text + ": the next value is as random as noise's"
         )
-    if dev > rules.e2_deterministic_deviation:
-        return Evidence(
-            "embedding", "deterministic", "weak", dev, text + ": the data are deterministic"
-        )
-    return Evidence("embedding", "none", "none", dev, text)
+    return Evidence(
+        "embedding", "none", "none", dev,
+        text + f" (above {rules.e2_noise_deviation:g}: linearly correlated noise departs as "
+        "far, so this says nothing)",
+    )  # fmt: skip
 
 
 def evidence_table(
