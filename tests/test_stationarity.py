@@ -202,3 +202,37 @@ def test_the_pipeline_warns_and_withholds_the_verdict_when_the_parts_disagree():
     quiet = stationarity_panel(steady, record)
     assert quiet is not None and "no sign" in quiet.axes[0].get_title()
     assert split_lines(quiet) == []
+
+
+def test_rule_7_the_parts_of_a_flagged_record_withhold_the_verdict_only_when_they_disagree():
+    from dataclasses import replace
+
+    from chaosmeas.analysis.verdict import Evidence, Verdict, weigh_stationarity
+
+    tested = st.stationarity_test(rs.henon(4000, seed=2)[:, 0], 3, 1, seed=0)
+    assert tested.p_value is not None
+    flagged = replace(tested, stationary=False, p_value=0.01)
+    whole = Verdict("chaotic", ("a plateau",), (Evidence("slopes", "none", "none", None, ""),))
+
+    def weigh(a, b, test=flagged):
+        parts = (("chaotic", *a, 0, 2000), (b[0], *b[1:], 2000, 4000)) if b else ()
+        return weigh_stationarity(whole, test, parts)
+
+    # definite and different: undetermined, the parts named in the last reason and the row
+    v = weigh((1.2, 0.05), ("regular", 0.0, 0.01))
+    assert v.label == "undetermined" and "parts disagree about the verdict" in v.reasons[-1]
+    assert v.row("stationarity").detail == v.reasons[-1] and v.row("stationarity").value == 0.01
+    # a part that is itself undetermined says nothing against the whole
+    v = weigh((1.2, 0.05), ("undetermined", None, None))
+    assert v.label == "chaotic" and "do not contradict" in v.reasons[-1]
+    # the same label, D2 beyond 2 combined sigma (0.2 > 2 * 0.05 * sqrt 2) or within it
+    assert weigh((1.0, 0.05), ("chaotic", 1.2, 0.05)).label == "undetermined"
+    assert "about D2" in weigh((1.0, 0.05), ("chaotic", 1.2, 0.05)).reasons[-1]
+    assert weigh((1.0, 0.05), ("chaotic", 1.1, 0.05)).label == "chaotic"
+    # parts too short to analyse, a record not flagged, a record not tested: the verdict
+    # and its reasons stand, the row is in the table
+    for test in (flagged, tested, None):
+        v = weigh(None, None, test) if test is flagged else weigh((1, 0), ("chaotic", 1, 0), test)
+        assert v.label == "chaotic" and v.reasons == whole.reasons
+        assert v.row("stationarity").supports == "none" and len(v.evidence) == 2
+    assert "too short" in weigh(None, None).row("stationarity").detail

@@ -42,7 +42,13 @@ from chaosmeas.analysis.noise_reduction import (
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
 from chaosmeas.analysis.stationarity import StationarityTest, stationarity_test
 from chaosmeas.analysis.surrogates import SurrogateTest, surrogate_test
-from chaosmeas.analysis.verdict import Verdict, VerdictRules, decide, needs_surrogates
+from chaosmeas.analysis.verdict import (
+    Verdict,
+    VerdictRules,
+    decide,
+    needs_surrogates,
+    weigh_stationarity,
+)
 from chaosmeas.errors import InputError
 
 __all__ = ["Analysis", "AnalysisConfig", "analyse", "fitting_embedding", "minimum_samples"]
@@ -116,7 +122,7 @@ class AnalysisConfig:
     # denoising. None (default): off.
     denoise: str | None = None
     # segments compared (analysis/stationarity.py); a flagged record is split at the
-    # segments' best split and both parts analysed (_stationarity_check)
+    # segments' best split and both parts analysed (rule 7 of analysis/verdict.py)
     stationarity: bool = True
 
 
@@ -610,7 +616,8 @@ def analyse(
         test_st = stationarity_test(x, 3, tau, theiler=theiler, seed=config.seed)
         if test_st.flagged:
             warnings.append(test_st.describe())
-            verdict, parts = _stationarity_check(x, rate, config, test_st, verdict)
+            parts = _split_parts(x, rate, config, test_st)
+        verdict = weigh_stationarity(verdict, test_st, parts)
     tick("stationarity", start)
     report("verdict", 1.0)
     return Analysis(
@@ -638,17 +645,11 @@ def analyse(
     )
 
 
-# ---------------------------------------------------------------------------------------
-# RULE (owned here until verdict.decide takes it): a non-stationary record is
-# "undetermined" when its two parts, split where the segments differ most, disagree about
-# the verdict (both definite: regular, chaotic or noise, and different) or about D2 beyond
-# 2 combined standard uncertainties. A part that is itself undetermined (often: too short)
-# says nothing against the whole; parts that agree keep the verdict (with a reason saying
-# so); parts too short to analyse keep it too. The warning of the test is given always.
-
-
-def _stationarity_check(x, rate, config, test: StationarityTest, verdict):
-    """(verdict, parts) after analysing both parts of a flagged record (RULE above)."""
+def _split_parts(x, rate, config, test: StationarityTest) -> tuple:
+    """Both parts of a flagged record, split where its segments differ most, analysed
+    alone (without the exponent and without this test): ``(label, D2, uncertainty,
+    start, stop)`` each, for rule 7 of :mod:`chaosmeas.analysis.verdict`; () when a part
+    is too short to analyse."""
     cut = int(0.5 * (test.bounds[test.split - 1, 1] + test.bounds[test.split, 0]))
     sub = replace(config, stationarity=False, lyapunov=False)
     parts = []
@@ -656,33 +657,10 @@ def _stationarity_check(x, rate, config, test: StationarityTest, verdict):
         try:
             part = analyse(x[a:b], rate, sub)
         except InputError:
-            return verdict, ()
+            return ()
         d = part.dimension
         parts.append((part.verdict.label, d.value, d.uncertainty, a, b))
-    (la, da, ua, *_), (lb, db, ub, *_) = parts
-    what = None
-    if la != lb and "undetermined" not in (la, lb):
-        what = f"the verdict ({la} before sample {cut}, {lb} after)"
-    elif la == lb and da is not None and db is not None:
-        sigma = math.hypot(ua or 0.0, ub or 0.0)
-        if abs(da - db) > 2 * sigma:
-            what = (
-                f"D2 ({da:.3g} +- {ua or 0:.2g} before sample {cut}, "
-                f"{db:.3g} +- {ub or 0:.2g} after)"
-            )
-    if what is None:
-        reason = (
-            f"the record is non-stationary (p = {test.p_value:.3g}), but its two parts split "
-            f"at sample {cut} do not contradict it ({la}, {lb}"
-            + (f", D2 {da:.3g} and {db:.3g}" if da is not None and db is not None else "")
-            + ")"
-        )
-        return replace(verdict, reasons=(*verdict.reasons, reason)), tuple(parts)
-    reason = (
-        f"undetermined: the record is non-stationary (p = {test.p_value:.3g}) and its two "
-        f"parts disagree about {what}; the whole record gave {verdict.label}"
-    )
-    return replace(verdict, label="undetermined", reasons=(*verdict.reasons, reason)), tuple(parts)
+    return tuple(parts)
 
 
 def _cao(x, tau, theiler, max_dim, warnings) -> CaoEstimate | None:

@@ -56,11 +56,21 @@ order:
    a closed orbit, torus or invariant curve has is not read as regular (the torus rule
    of the paper's fig. 15, applied to every integer): the failed reading is named and
    the plateau goes to rule 5 (Lorenz's 2.05, Mackey-Glass's 2.1).
+7. Stationarity (Schreiber 1997, :mod:`chaosmeas.analysis.stationarity`), applied by
+   :func:`weigh_stationarity` after the whole record is weighed: a record flagged
+   non-stationary is split where its segments differ most and both parts are analysed;
+   it is ``undetermined`` when the parts disagree about the verdict (both definite:
+   regular, chaotic or noise, and different) or about D2 beyond 2 combined standard
+   uncertainties. A part that is itself undetermined (often: too short) says nothing
+   against the whole; parts that agree keep the verdict (with a reason saying so), and
+   so do parts too short to analyse. The row ``stationarity`` records the test and the
+   parts; it supports no label of its own.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 from chaosmeas.analysis.dimension import (
     MIN_REGION_FACTOR,
@@ -72,6 +82,7 @@ from chaosmeas.analysis.format import percent
 from chaosmeas.analysis.kind import Period
 from chaosmeas.analysis.lyapunov import LyapunovEstimate
 from chaosmeas.analysis.spectrum import Spectrum
+from chaosmeas.analysis.stationarity import StationarityTest
 from chaosmeas.analysis.surrogates import SurrogateTest
 
 __all__ = [
@@ -90,8 +101,10 @@ __all__ = [
     "period_evidence",
     "slopes_evidence",
     "spectrum_evidence",
+    "stationarity_evidence",
     "surrogate_evidence",
     "weigh",
+    "weigh_stationarity",
 ]
 
 LABELS = ("regular", "chaotic", "noise", "undetermined")
@@ -102,9 +115,10 @@ STRENGTHS = ("strong", "weak", "none")
 @dataclass(frozen=True)
 class Evidence:
     """One row of the table behind a verdict: ``name`` of the evidence (slopes,
-    dimension, spectrum, period, surrogates, lyapunov, embedding), what it ``supports``
-    (:data:`SUPPORTS`), how strongly (:data:`STRENGTHS`), its number (``value``, or None)
-    and a sentence with the numbers (``detail``). ``dataclasses.asdict`` gives the JSON."""
+    dimension, spectrum, period, surrogates, lyapunov, embedding, stationarity), what it
+    ``supports`` (:data:`SUPPORTS`), how strongly (:data:`STRENGTHS`), its number
+    (``value``, or None) and a sentence with the numbers (``detail``).
+    ``dataclasses.asdict`` gives the JSON."""
 
     name: str
     supports: str
@@ -587,3 +601,80 @@ def needs_surrogates(
         return True
     growth = dimension.growth_per_dimension
     return growth is not None and rules.unsaturated_growth <= growth < rules.noise_growth
+
+
+# ---------------------------------------------------------------------------------------
+# rule 7: stationarity
+
+# one analysed part of a flagged record: (label, D2 or None, its uncertainty or None,
+# first sample, one past the last sample)
+Part = tuple[str, float | None, float | None, int, int]
+
+
+def _parts_disagree(parts: tuple[Part, Part]) -> str | None:
+    """What the two parts disagree about (rule 7), or None."""
+    (la, da, ua, _, cut), (lb, db, ub, *_) = parts
+    if la != lb and "undetermined" not in (la, lb):
+        return f"the verdict ({la} before sample {cut}, {lb} after)"
+    if la == lb and da is not None and db is not None:
+        sigma = math.hypot(ua or 0.0, ub or 0.0)
+        if abs(da - db) > 2 * sigma:
+            return (
+                f"D2 ({da:.3g} +- {ua or 0:.2g} before sample {cut}, "
+                f"{db:.3g} +- {ub or 0:.2g} after)"
+            )
+    return None
+
+
+def stationarity_evidence(
+    test: StationarityTest | None, parts: tuple[Part, ...] = (), label: str | None = None
+) -> Evidence:
+    """The row ``stationarity``: the segment test (Schreiber 1997) and, for a flagged
+    record, what its two parts (``parts``) say beside the whole record's ``label``
+    (rule 7). It supports no label; :func:`weigh_stationarity` acts on it."""
+    if test is None or test.p_value is None:
+        why = f": {test.reason}" if test is not None and test.reason else ""
+        return Evidence("stationarity", "none", "none", None, "stationarity was not tested" + why)
+    p = test.p_value
+    if not test.flagged:
+        return Evidence(
+            "stationarity", "none", "none", p,
+            f"no sign of non-stationarity between the record's {test.n_segments} segments "
+            f"(p = {p:.3g})",
+        )  # fmt: skip
+    if len(parts) != 2:
+        return Evidence(
+            "stationarity", "none", "none", p,
+            f"the record is non-stationary (p = {p:.3g}), but its parts are too short to "
+            "analyse: the verdict stands",
+        )  # fmt: skip
+    (la, da, *_), (lb, db, *_) = parts
+    cut = parts[0][4]
+    what = _parts_disagree((parts[0], parts[1]))
+    if what is None:
+        d2 = f", D2 {da:.3g} and {db:.3g}" if da is not None and db is not None else ""
+        return Evidence(
+            "stationarity", "none", "none", p,
+            f"the record is non-stationary (p = {p:.3g}), but its two parts split at sample "
+            f"{cut} do not contradict it ({la}, {lb}{d2})",
+        )  # fmt: skip
+    return Evidence(
+        "stationarity", "none", "none", p,
+        f"undetermined: the record is non-stationary (p = {p:.3g}) and its two parts "
+        f"disagree about {what}; the whole record gave {label}",
+    )  # fmt: skip
+
+
+def weigh_stationarity(
+    verdict: Verdict, test: StationarityTest | None, parts: tuple[Part, ...] = ()
+) -> Verdict:
+    """Rule 7 on the whole record's ``verdict``: the ``stationarity`` row joins the
+    table; for a flagged record with two analysed ``parts`` its sentence joins the
+    reasons, and the label becomes ``undetermined`` when the parts disagree."""
+    row = stationarity_evidence(test, parts, verdict.label)
+    evidence = (*verdict.evidence, row)
+    if test is None or not test.flagged or len(parts) != 2:
+        return replace(verdict, evidence=evidence)
+    reasons = (*verdict.reasons, row.detail)
+    label = "undetermined" if _parts_disagree((parts[0], parts[1])) else verdict.label
+    return replace(verdict, label=label, reasons=reasons, evidence=evidence)
