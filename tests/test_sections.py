@@ -50,7 +50,9 @@ def test_the_labels_are_earned_by_the_exponents_and_periods(manifest):
     assert sum(label == "regular" for label in labels.values()) == len(labels) - 1
     for row in manifest:
         lam, err = float(row["lambda1"]), float(row["lambda1_error"])
-        chaotic = row["period"] == "" and lam > 3 * err
+        # the label's rule (synth.earn_label): lambda1 above its uncertainty, two
+        # standard errors (sim.lyapunov.classify)
+        chaotic = row["period"] == "" and lam > err
         assert (row["label"] == "chaotic") == chaotic, row["file"]
 
 

@@ -16,12 +16,12 @@ their own (:mod:`chaosmeas.analysis.kind`):
 The models, their parameters and their transients are those of the flow part
 (:func:`chaosmeas.datasets.synth.generators`), and so are the labels: earned by
 :func:`chaosmeas.datasets.synth.earn_label` from the dynamics (a period <= 50 on the
-section -> regular; else lambda1 > 3 errors above 0 -> chaotic; else regular), never by
-the analysis. The recorded coordinate is x1, the displacement of mass 1, at
-``N_POINTS`` section points after the transient. Each file is a CSV whose comment lines
-say what it is (``# chaosmeas-kind: map`` makes ``analyse-file`` read it as a map
-without being told) and ``manifest.csv`` lists labels and evidence. Files are pure functions of the
-generator: no noise, no seed.
+section -> regular; else lambda1 above its uncertainty, two standard errors -> chaotic;
+else regular), never by the analysis. The recorded coordinate is x1, the displacement of
+mass 1, at ``N_POINTS`` section points after the transient. Each file is a CSV whose
+comment lines say what it is (``# chaosmeas-kind: map`` makes ``analyse-file`` read it
+as a map without being told) and ``manifest.csv`` lists labels and evidence. Files are
+pure functions of the generator: no noise, no seed.
 """
 
 from __future__ import annotations
