@@ -11,6 +11,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
+from warnings import catch_warnings, simplefilter
 
 import numpy as np
 
@@ -29,6 +30,7 @@ from chaosmeas.analysis.dimension import (
     noise_level,
 )
 from chaosmeas.analysis.embedding import as_series, minimum_length
+from chaosmeas.analysis.embedding_dimension import CaoEstimate, cao
 from chaosmeas.analysis.kind import RecordKind, detect_kind
 from chaosmeas.analysis.lyapunov import LyapunovEstimate, largest_lyapunov
 from chaosmeas.analysis.noise_reduction import (
@@ -40,7 +42,13 @@ from chaosmeas.analysis.noise_reduction import (
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
 from chaosmeas.analysis.stationarity import StationarityTest, stationarity_test
 from chaosmeas.analysis.surrogates import SurrogateTest, surrogate_test
-from chaosmeas.analysis.verdict import Verdict, VerdictRules, decide, needs_surrogates
+from chaosmeas.analysis.verdict import (
+    Verdict,
+    VerdictRules,
+    decide,
+    needs_surrogates,
+    weigh_stationarity,
+)
 from chaosmeas.errors import InputError
 
 __all__ = ["Analysis", "AnalysisConfig", "analyse", "fitting_embedding", "minimum_samples"]
@@ -48,6 +56,12 @@ __all__ = ["Analysis", "AnalysisConfig", "analyse", "fitting_embedding", "minimu
 # at least this many delay vectors outside the Theiler window: below, C(r) at m = M has
 # too few pairs for any slope
 MIN_VECTORS = 200
+
+# Cao's E1/E2 (evidence "embedding") on at most this many delay vectors of the strided
+# record, for d = 1..min(max_dim, CAO_MAX_DIM): ~0.4 s for white noise (the worst case of
+# the neighbour search), where E2's own scatter is ~0.02, well below the 0.1 of the rule
+CAO_MAX_VECTORS = 5000
+CAO_MAX_DIM = 6
 
 
 @dataclass(frozen=True)
@@ -108,7 +122,7 @@ class AnalysisConfig:
     # denoising. None (default): off.
     denoise: str | None = None
     # segments compared (analysis/stationarity.py); a flagged record is split at the
-    # segments' best split and both parts analysed (_stationarity_check)
+    # segments' best split and both parts analysed (rule 7 of analysis/verdict.py)
     stationarity: bool = True
 
 
@@ -131,6 +145,7 @@ class Analysis:
     kind: RecordKind | None = None
     noise_reduction: NoiseReduction | None = None  # issue 15: config.denoise
     stationarity: StationarityTest | None = None
+    embedding: CaoEstimate | None = None  # Cao's E1/E2, the verdict's "embedding" row
     # (label, D2, uncertainty, first sample, stop sample) of the two parts of a flagged record
     parts: tuple[tuple, ...] = ()
     stride: int = 1
@@ -213,6 +228,7 @@ class Analysis:
                 "frequency_unit": "Hz" if rate else "cycles/sample",
             },
             "lyapunov": _lyapunov_dict(self.lyapunov, rate),
+            "embedding": _embedding_dict(self.embedding),
             "kind": _kind_dict(self.kind),
             "period": getattr(self.verdict, "period", None),
             "evidence": [
@@ -235,6 +251,24 @@ def _lyapunov_dict(estimate: LyapunovEstimate | None, rate: float | None) -> dic
     if estimate is None:
         return {"value": None, "uncertainty": None, "unit": "1/s" if rate else "1/sample"}
     return estimate.as_dict()
+
+
+def _embedding_dict(estimate: CaoEstimate | None) -> dict:
+    """The ``embedding`` entry: Cao's E1(d) and E2(d), or ``computed: false``."""
+    if estimate is None:
+        return {"computed": False}
+    return {
+        "computed": True,
+        "dimensions": [int(d) for d in estimate.dimensions],
+        "E1": _floats(estimate.E1),
+        "E2": _floats(estimate.E2),
+        "e2_deviation": estimate.e2_deviation,
+        "embedding_dimension": estimate.embedding_dimension,
+        "saturation_tolerance": estimate.saturation_tolerance,
+        "delay": int(estimate.delay),
+        "theiler": int(estimate.theiler),
+        "n_vectors": int(estimate.n_vectors),
+    }
 
 
 def _stationarity_dict(test: StationarityTest | None, parts: tuple) -> dict:
@@ -514,6 +548,14 @@ def analyse(
         warnings.extend(f"Lyapunov exponent: {w}" for w in lyapunov.warnings)
     tick("lyapunov", start)
 
+    # 5a'. Cao's E2 (Cao 1997): at 1 for noise; not of points that repeat (their nearest
+    # neighbours at a positive distance are missing)
+    start = time.perf_counter()
+    embedding = None
+    if record_kind.period is None:
+        embedding = _cao(record, tau_e, theiler_e, config.max_dim, warnings)
+    tick("embedding", start)
+
     # 5b. surrogates, when they can change the verdict
     start = time.perf_counter()
     report("surrogates", 0.9)
@@ -563,7 +605,7 @@ def analyse(
     report("verdict", 0.99)
     verdict = decide(
         dimension, test, spectrum, record.size, config.rules,
-        lyapunov=lyapunov, kind=record_kind.kind, period=record_kind.period,
+        lyapunov=lyapunov, kind=record_kind.kind, period=record_kind.period, cao=embedding,
     )  # fmt: skip
     tick("verdict", start)
 
@@ -574,7 +616,8 @@ def analyse(
         test_st = stationarity_test(x, 3, tau, theiler=theiler, seed=config.seed)
         if test_st.flagged:
             warnings.append(test_st.describe())
-            verdict, parts = _stationarity_check(x, rate, config, test_st, verdict)
+            parts = _split_parts(x, rate, config, test_st)
+        verdict = weigh_stationarity(verdict, test_st, parts)
     tick("stationarity", start)
     report("verdict", 1.0)
     return Analysis(
@@ -593,6 +636,7 @@ def analyse(
         kind=record_kind,
         noise_reduction=noise_reduction,
         stationarity=test_st,
+        embedding=embedding,
         parts=parts,
         stride=stride,
         noise_level=noise.sigma,
@@ -601,17 +645,11 @@ def analyse(
     )
 
 
-# ---------------------------------------------------------------------------------------
-# RULE (owned here until verdict.decide takes it): a non-stationary record is
-# "undetermined" when its two parts, split where the segments differ most, disagree about
-# the verdict (both definite: regular, chaotic or noise, and different) or about D2 beyond
-# 2 combined standard uncertainties. A part that is itself undetermined (often: too short)
-# says nothing against the whole; parts that agree keep the verdict (with a reason saying
-# so); parts too short to analyse keep it too. The warning of the test is given always.
-
-
-def _stationarity_check(x, rate, config, test: StationarityTest, verdict):
-    """(verdict, parts) after analysing both parts of a flagged record (RULE above)."""
+def _split_parts(x, rate, config, test: StationarityTest) -> tuple:
+    """Both parts of a flagged record, split where its segments differ most, analysed
+    alone (without the exponent and without this test): ``(label, D2, uncertainty,
+    start, stop)`` each, for rule 7 of :mod:`chaosmeas.analysis.verdict`; () when a part
+    is too short to analyse."""
     cut = int(0.5 * (test.bounds[test.split - 1, 1] + test.bounds[test.split, 0]))
     sub = replace(config, stationarity=False, lyapunov=False)
     parts = []
@@ -619,33 +657,28 @@ def _stationarity_check(x, rate, config, test: StationarityTest, verdict):
         try:
             part = analyse(x[a:b], rate, sub)
         except InputError:
-            return verdict, ()
+            return ()
         d = part.dimension
         parts.append((part.verdict.label, d.value, d.uncertainty, a, b))
-    (la, da, ua, *_), (lb, db, ub, *_) = parts
-    what = None
-    if la != lb and "undetermined" not in (la, lb):
-        what = f"the verdict ({la} before sample {cut}, {lb} after)"
-    elif la == lb and da is not None and db is not None:
-        sigma = math.hypot(ua or 0.0, ub or 0.0)
-        if abs(da - db) > 2 * sigma:
-            what = (
-                f"D2 ({da:.3g} +- {ua or 0:.2g} before sample {cut}, "
-                f"{db:.3g} +- {ub or 0:.2g} after)"
-            )
-    if what is None:
-        reason = (
-            f"the record is non-stationary (p = {test.p_value:.3g}), but its two parts split "
-            f"at sample {cut} do not contradict it ({la}, {lb}"
-            + (f", D2 {da:.3g} and {db:.3g}" if da is not None and db is not None else "")
-            + ")"
-        )
-        return replace(verdict, reasons=(*verdict.reasons, reason)), tuple(parts)
-    reason = (
-        f"undetermined: the record is non-stationary (p = {test.p_value:.3g}) and its two "
-        f"parts disagree about {what}; the whole record gave {verdict.label}"
-    )
-    return replace(verdict, label="undetermined", reasons=(*verdict.reasons, reason)), tuple(parts)
+    return tuple(parts)
+
+
+def _cao(x, tau, theiler, max_dim, warnings) -> CaoEstimate | None:
+    """Cao's E1/E2 on the first ``CAO_MAX_VECTORS`` delay vectors of ``x``; None (with a
+    warning) when the record is too short or too many of its points repeat exactly."""
+    d_max = int(min(max_dim, CAO_MAX_DIM))
+    segment = x[: CAO_MAX_VECTORS + (d_max + 1) * tau]
+    try:
+        with np.errstate(all="ignore"), catch_warnings():
+            simplefilter("ignore", RuntimeWarning)  # the mean of no neighbours: NaN below
+            estimate = cao(segment, d_max, tau, theiler=theiler)
+    except InputError as exc:
+        warnings.append(f"Cao's E2 was not computed: {exc}")
+        return None
+    if not (np.all(np.isfinite(estimate.E1)) and np.all(np.isfinite(estimate.E2))):
+        warnings.append("Cao's E2 was not computed: too many points repeat exactly")
+        return None
+    return estimate
 
 
 def _correlation_sums(x, tau, theiler, config: AnalysisConfig, progress) -> CorrelationSum:
