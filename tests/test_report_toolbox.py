@@ -91,9 +91,11 @@ def test_embedding_panel_takes_a_cao_result_as_it_is(case):
 
 
 def test_no_embedding_no_panel_and_the_report_shows_it_when_there(case, tmp_path):
-    series, analysis, embedding = case
+    series, analysis, _ = case
     assert figures.embedding_dimension_panel(with_embedding(analysis, None), series) is None
-    out = write_report(with_embedding(analysis, embedding), series, tmp_path / "r")
+    # the pipeline carries Cao's result itself (Analysis.embedding): the report shows it
+    assert analysis.embedding is not None
+    out = write_report(analysis, series, tmp_path / "r")
     html = (out / "report.html").read_text()
     assert (out / "embedding_dimension.png").is_file() and (out / "recurrence.png").is_file()
     # beside the slopes against m: right after the dimension-against-m panel
