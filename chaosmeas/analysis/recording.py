@@ -102,6 +102,8 @@ def analyse_file(
     (default: a fresh one), with ``preset``'s settings applied on top. With one signal an
     unusable file or signal raises :class:`~chaosmeas.errors.InputError`; with several, a
     signal that cannot be analysed gets its ``error`` and the others go on.
+    ``progress(stage, fraction)`` is called through the read (stage ``"read"``) and
+    every stage of the analysis (see :func:`chaosmeas.analysis.pipeline.analyse`).
     """
     from chaosmeas.analysis import pipeline
     from chaosmeas.presets import ANALYSIS_PRESETS, analysis_config
@@ -127,7 +129,7 @@ def analyse_file(
 
     if wanted is None or (len(wanted) == 1 and wanted[0] != "all"):
         name = None if wanted is None else wanted[0]
-        series = read_series(path, **{selector: name}, **read)
+        series = read_series(path, **{selector: name}, **read, progress=progress)
         signal = _signal_name(series)
         analysis = _analyse(series, config, progress)
         return RecordingAnalysis(
@@ -141,7 +143,7 @@ def analyse_file(
     signals: tuple[str, ...] = ()
     for name in wanted:
         try:
-            series = read_series(path, **{selector: name}, **read)
+            series = read_series(path, **{selector: name}, **read, progress=progress)
             signals = signals or _signals_of(series)
             results.append(SignalAnalysis(str(name), series, _analyse(series, config, progress)))
         except InputError as exc:

@@ -65,7 +65,8 @@ def register(subparsers) -> None:
         "--max-samples",
         type=_positive_int,
         default=None,
-        help="read at most this many samples (default 2000000)",
+        help="read at most this many samples (default 100000000 = 10^8; a longer record "
+        "is cut to its first samples, with a warning)",
     )
     method = parser.add_argument_group("analysis")
     method.add_argument("--delay", type=_positive_int, help="delay T in samples (default: chosen)")

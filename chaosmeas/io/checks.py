@@ -90,7 +90,19 @@ def check_rate_option(rate) -> float | None:
     return rate
 
 
+def has_non_finite(values: np.ndarray) -> bool:
+    """Whether any sample is NaN or Inf, checked chunk by chunk (integer samples never
+    are): no full-size mask of a long record."""
+    values = np.asarray(values)
+    if values.dtype.kind in "biu":
+        return False
+    return any(not np.isfinite(values[a:b]).all() for a, b in _chunks(len(values)))
+
+
 def handle_non_finite(raw: RawSignal, values, time, fill, warnings) -> tuple:
+    """NaN/Inf samples and stamps: refused, or dropped or interpolated as ``fill`` says."""
+    if not has_non_finite(values) and (time is None or not has_non_finite(time)):
+        return values, time
     bad = ~np.isfinite(values)
     bad_time = np.zeros_like(bad) if time is None else ~np.isfinite(time)
     if bad_time.any() and fill != "drop":
@@ -305,11 +317,27 @@ def linear_trend_fraction(values: np.ndarray) -> float:
     return min(1.0, cross * cross / index_sum / total)
 
 
-def remove_trend(raw: RawSignal, values: np.ndarray) -> tuple[np.ndarray, dict]:
-    """``--detrend``: the values minus their least-squares line, and the line."""
-    index = np.arange(len(values), dtype=np.float64)
-    slope, intercept = np.polyfit(index, values, 1)
-    detrended = values - (slope * index + intercept)
+def remove_trend(
+    raw: RawSignal, values: np.ndarray, *, in_place: bool = False
+) -> tuple[np.ndarray, dict]:
+    """``--detrend``: the values minus their least-squares line, and the line.
+
+    The line from chunked sums (slope = sum (i - c)(x - mean) / sum (i - c)^2 with c the
+    mid index), subtracted chunk by chunk; ``in_place`` subtracts it from ``values``
+    itself (a float64 array the caller owns) instead of a copy.
+    """
+    n = len(values)
+    detrended = values if in_place else np.array(values, dtype=np.float64)
+    centre = (n - 1) / 2.0
+    mean = sum(float(np.sum(detrended[a:b], dtype=np.float64)) for a, b in _chunks(n)) / n
+    cross = sum(
+        float((np.arange(a, b, dtype=np.float64) - centre) @ (detrended[a:b] - mean))
+        for a, b in _chunks(n)
+    )
+    slope = cross / (n * (n * n - 1) / 12.0) if n > 1 else 0.0
+    intercept = mean - slope * centre
+    for a, b in _chunks(n):
+        detrended[a:b] -= slope * np.arange(a, b, dtype=np.float64) + intercept
     if float(np.ptp(detrended)) == 0.0:
         raise InputError(
             f"the signal {raw.name} is a straight line: after --detrend nothing is left"
@@ -413,12 +441,28 @@ def find_spikes(values: np.ndarray) -> Spikes:
     return Spikes(indices, sizes, spread)
 
 
-def replace_spikes(values: np.ndarray, spikes: Spikes) -> np.ndarray:
+def replace_spikes(values: np.ndarray, spikes: Spikes, *, in_place: bool = False) -> np.ndarray:
     """``--despike``: each spike replaced by linear interpolation between its good
-    neighbours (in the sample index; at the ends, the nearest good sample)."""
-    values = np.array(values, dtype=np.float64)
-    good = np.ones(len(values), dtype=bool)
-    good[spikes.indices] = False
-    axis = np.flatnonzero(good)
-    values[spikes.indices] = np.interp(spikes.indices, axis, values[axis])
+    neighbours (in the sample index; at the ends, the nearest good sample).
+
+    Only the spikes' neighbourhoods are looked at (no full-size mask); ``in_place``
+    replaces them in ``values`` itself (a float64 array the caller owns).
+    """
+    values = values if in_place else np.array(values, dtype=np.float64)
+    n = len(values)
+    bad = set(int(i) for i in spikes.indices)
+    replaced = np.empty(len(spikes))
+    for k, i in enumerate(spikes.indices):
+        left = next((j for j in range(i - 1, -1, -1) if j not in bad), None)
+        right = next((j for j in range(i + 1, n) if j not in bad), None)
+        if left is None and right is None:
+            replaced[k] = values[i]
+        elif left is None:
+            replaced[k] = values[right]
+        elif right is None:
+            replaced[k] = values[left]
+        else:
+            w = (i - left) / (right - left)
+            replaced[k] = (1 - w) * values[left] + w * values[right]
+    values[spikes.indices] = replaced
     return values

@@ -26,6 +26,7 @@ import re
 import warnings as _warnings
 import zipfile
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -52,9 +53,11 @@ __all__ = [
     "read_wav",
 ]
 
-#: Samples read at most; a longer recording is cut to its first ``max_samples`` samples
-#: (stated in the warnings). 2e6 float64 samples are 16 MB, whatever the file size.
-DEFAULT_MAX_SAMPLES = 2_000_000
+#: Samples read at most (10^8: a 200 MB 16-bit WAV, 35 min at 48 kHz). The analysis uses
+#: the whole record (issue 12), so the cap only bounds memory: the samples become one
+#: float64 array, 800 MB at the cap. A longer recording is cut to its first
+#: ``max_samples`` samples, and a warning states its true length and the cut.
+DEFAULT_MAX_SAMPLES = 100_000_000
 
 #: WAV encodings that cannot be memory-mapped (24-bit) are read whole only up to this size.
 WAV_FULL_READ_LIMIT = 1 << 30
@@ -110,6 +113,7 @@ def read_series(
     despike: bool = False,
     rate_variable: str | None = None,
     max_samples: int = DEFAULT_MAX_SAMPLES,
+    progress: Callable[[str, float], None] | None = None,
 ) -> Series:
     """Read one signal of a lab file, deciding the format by its content.
 
@@ -123,8 +127,16 @@ def read_series(
     ``fill`` = ``"interpolate"`` or ``"drop"`` accepts NaN/Inf samples; ``resample``
     accepts an irregular time column by linear interpolation onto a uniform grid;
     ``despike`` replaces isolated spikes and dropouts by interpolation; ``detrend``
-    removes a least-squares line.
+    removes a least-squares line. ``max_samples`` caps the samples read
+    (:data:`DEFAULT_MAX_SAMPLES`; a longer record is cut, with a warning).
+
+    Memory: WAV samples are read from the file in blocks of a few MB and converted into
+    the one float64 array the analysis uses (8 bytes per sample, no other full-size
+    copy; the file is neither mapped nor read whole); the checks run blockwise.
+    ``progress``, if given, is called as ``progress("read", fraction)``.
     """
+    report = progress or (lambda stage, fraction: None)
+    report("read", 0.0)
     path = check_path(path)
     kind = formats.detect_format(read_head(path, formats.MAGIC_BYTES), path.suffix)
     if kind == "wav":
@@ -133,7 +145,7 @@ def read_series(
                 f"{path.name} is a WAV file: it has channels, not columns; "
                 "use --channel instead of --column"
             )
-        raw = _read_wav_raw(path, channel, max_samples)
+        raw = _read_wav_raw(path, channel, max_samples, report)
     elif kind in formats.TEXT_KINDS:
         if channel is not None:
             raise InputError(
@@ -154,7 +166,9 @@ def read_series(
             rate_variable=rate_variable,
             max_samples=max_samples,
         )
-    return _finish(raw, rate=rate, fill=fill, resample=resample, detrend=detrend, despike=despike)
+    series = _finish(raw, rate=rate, fill=fill, resample=resample, detrend=detrend, despike=despike)
+    report("read", 1.0)
+    return series
 
 
 def read_csv(path: str | os.PathLike, *, column: str | int | None = None, **options) -> Series:
@@ -611,7 +625,12 @@ def wav_data_chunk(path: Path) -> WavDataChunk | None:
     return None
 
 
-def _read_wav_raw(path: Path, channel: str | int | None, max_samples: int) -> RawSignal:
+def _read_wav_raw(
+    path: Path,
+    channel: str | int | None,
+    max_samples: int,
+    progress: Callable[[str, float], None] | None = None,
+) -> RawSignal:
     from scipy.io import wavfile
 
     warnings: list[str] = []
@@ -702,13 +721,20 @@ def _read_wav_raw(path: Path, channel: str | int | None, max_samples: int) -> Ra
             f"the recording holds {n_frames} samples: only the first {max_samples} were read "
             "(a contiguous subsample); cut the file or raise the limit"
         )
-    samples = data[:max_samples, index]
-    dtype = samples.dtype
-    values = pcm_to_float(samples)
+    n_read = min(n_frames, max_samples)
+    dtype = data.dtype
+    if isinstance(data, np.memmap) and data.filename is not None:
+        # read the frames in blocks rather than through the map: mapped pages would stay
+        # resident (200 MB for 10^8 16-bit samples) beside the float64 result
+        values = frames_to_float(
+            Path(data.filename), data.offset, dtype, n_read, n_channels, index, progress
+        )
+    else:
+        values = pcm_to_float(data[:n_read, index])
     bits = 8 * dtype.itemsize
     if dtype.kind == "i":
         bits = _wav_bits_per_sample(path) or bits  # scipy widens 24-bit to int32
-    del data, samples  # release the memory map
+    del data  # release the memory map
     return RawSignal(
         values=values,
         time=None,
@@ -773,32 +799,85 @@ def _bytes_from(path: Path, chunk: WavDataChunk) -> bytes:
         return handle.read(frames * chunk.block_align)
 
 
+def _pcm_scale(dtype: np.dtype) -> tuple[float, float]:
+    """(scale, offset) mapping the codes of ``dtype`` to full scale: (code + offset) * scale."""
+    if dtype == np.uint8:
+        return 1.0 / 128.0, -128.0
+    if dtype.kind == "i":
+        return 1.0 / float(2 ** (8 * dtype.itemsize - 1)), 0.0
+    if dtype.kind == "f":
+        return 1.0, 0.0
+    raise InputError(  # pragma: no cover - scipy returns only these
+        f"unsupported sample type {dtype}; re-export as PCM or float"
+    )
+
+
+def _to_full_scale(part: np.ndarray, codes: np.ndarray, scale: float, offset: float) -> None:
+    with np.errstate(invalid="ignore"):  # signalling NaNs; they are reported later
+        part[:] = codes
+        if offset:
+            part += offset
+        if scale != 1.0:
+            part *= scale
+
+
 def pcm_to_float(samples: np.ndarray) -> np.ndarray:
     """PCM codes as float64 in [-1, 1] ("full scale"), float samples as float64.
 
-    Converted chunk by chunk into one output array: reading a memory-mapped 16-bit
-    record makes no full-size temporary beside the float64 result. 8-bit PCM is
-    unsigned around 128; scipy returns 24-bit left-justified in int32.
+    Converted chunk by chunk into one output array: no full-size temporary beside the
+    float64 result. 8-bit PCM is unsigned around 128; scipy returns 24-bit
+    left-justified in int32.
     """
-    dtype = samples.dtype
+    scale, offset = _pcm_scale(samples.dtype)
     out = np.empty(samples.shape[0], dtype=np.float64)
-    if dtype == np.uint8:
-        scale, offset = 1.0 / 128.0, -128.0
-    elif dtype.kind == "i":
-        scale, offset = 1.0 / float(2 ** (8 * dtype.itemsize - 1)), 0.0
-    elif dtype.kind == "f":
-        scale, offset = 1.0, 0.0
-    else:  # pragma: no cover - scipy returns only these
-        raise InputError(f"unsupported sample type {dtype}; re-export as PCM or float")
     step = 1 << 20
-    with np.errstate(invalid="ignore"):  # signalling NaNs; they are reported later
-        for a in range(0, out.size, step):
-            part = out[a : a + step]
-            part[:] = samples[a : a + step]
-            if offset:
-                part += offset
-            if scale != 1.0:
-                part *= scale
+    for a in range(0, out.size, step):
+        _to_full_scale(out[a : a + step], samples[a : a + step], scale, offset)
+    return out
+
+
+#: Bytes read from a WAV file per block (bounded temporaries whatever the record length).
+READ_BLOCK_BYTES = 1 << 22
+
+
+def frames_to_float(
+    path: Path,
+    offset: int,
+    dtype: np.dtype,
+    n_frames: int,
+    n_channels: int,
+    channel: int,
+    progress: Callable[[str, float], None] | None = None,
+) -> np.ndarray:
+    """Channel ``channel`` of the first ``n_frames`` interleaved frames at byte ``offset``
+    of ``path``, as full-scale float64 (see :func:`pcm_to_float`).
+
+    The file is read in blocks of :data:`READ_BLOCK_BYTES` into one reused buffer, so
+    the only full-size array is the result (8 bytes per sample); ``progress("read",
+    fraction)`` is called after each block.
+    """
+    dtype = np.dtype(dtype)
+    scale, shift = _pcm_scale(dtype)
+    frame_bytes = dtype.itemsize * n_channels
+    block = max(1, READ_BLOCK_BYTES // frame_bytes)
+    buffer = np.empty(min(block, max(n_frames, 1)) * n_channels, dtype=dtype)
+    raw_bytes = buffer.view(np.uint8)
+    out = np.empty(n_frames, dtype=np.float64)
+    with open(path, "rb") as handle:
+        handle.seek(offset)
+        for a in range(0, n_frames, block):
+            k = min(block, n_frames - a)
+            got = handle.readinto(raw_bytes[: k * frame_bytes])
+            if got != k * frame_bytes:
+                raise InputError(
+                    f"{path.name} ended at frame {a + (got or 0) // frame_bytes} while "
+                    f"{n_frames} were expected: the file changed while it was read; "
+                    "read it again"
+                )
+            frames = buffer[: k * n_channels].reshape(k, n_channels)
+            _to_full_scale(out[a : a + k], frames[:, channel], scale, shift)
+            if progress is not None:
+                progress("read", 0.9 * (a + k) / n_frames)
     return out
 
 
@@ -834,14 +913,18 @@ def _finish(raw: RawSignal, *, rate, fill, resample, detrend, despike: bool = Fa
         raise InputError(
             f"{raw.metadata['path']} holds {len(values)} usable sample(s); a time series needs many"
         )
+    before = values
     values = np.ascontiguousarray(values, dtype=np.float64)
+    # the float64 array is ours to change in place when the conversion made it, or when
+    # the reader made it (WAV/PCM); a reader's float column may be shared (pandas)
+    owned = values is not before or raw.metadata.get("format") == "wav"
 
     # spikes and dropouts before anything that sums or squares the samples
     spikes = checks.find_spikes(values)
     if len(spikes):
         metadata["spikes"] = spikes.as_dict(raw, replaced=despike)
         if despike:
-            values = checks.replace_spikes(values, spikes)
+            values = checks.replace_spikes(values, spikes, in_place=owned)
             warnings.append(
                 f"--despike replaced {spikes.describe(raw)} by linear interpolation "
                 "between their neighbours"
@@ -867,7 +950,7 @@ def _finish(raw: RawSignal, *, rate, fill, resample, detrend, despike: bool = Fa
 
     checks.check_span(raw, values)
     if detrend:
-        values, metadata["detrended"] = checks.remove_trend(raw, values)
+        values, metadata["detrended"] = checks.remove_trend(raw, values, in_place=owned)
     else:
         trend = checks.linear_trend_fraction(values)
         if trend > TREND_WARNING_FRACTION:
