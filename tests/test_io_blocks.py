@@ -107,3 +107,11 @@ def test_replace_spikes_interpolates_between_good_neighbours():
     assert values[5] == 25.0  # a copy unless in_place
     assert checks.replace_spikes(values, spikes, in_place=True) is values
     np.testing.assert_allclose(values, expected)
+
+
+def test_trend_fraction_chunked_equals_r_squared(monkeypatch):
+    monkeypatch.setattr(checks, "_CHUNK", 17)
+    rng = np.random.default_rng(1)
+    values = 1e3 + 0.01 * np.arange(1000) + rng.normal(size=1000)  # a large offset
+    r = np.corrcoef(np.arange(1000), values)[0, 1]
+    assert checks.linear_trend_fraction(values) == pytest.approx(r * r, rel=1e-9)
