@@ -115,3 +115,30 @@ def test_trend_fraction_chunked_equals_r_squared(monkeypatch):
     values = 1e3 + 0.01 * np.arange(1000) + rng.normal(size=1000)  # a large offset
     r = np.corrcoef(np.arange(1000), values)[0, 1]
     assert checks.linear_trend_fraction(values) == pytest.approx(r * r, rel=1e-9)
+
+
+def test_analyse_file_reports_the_read_before_the_analysis(tmp_path):
+    from chaosmeas.analysis.recording import analyse_file
+
+    path = tmp_path / "sine.wav"
+    t = np.arange(4000)
+    wavfile.write(path, 8000, (20000 * np.sin(2 * np.pi * t / 40.0)).astype(np.int16))
+    stages: list[str] = []
+    analyse_file(path, preset="fast", progress=lambda stage, fraction: stages.append(stage))
+    assert stages[0] == "read" and stages.count("read") >= 2
+    later = [s for s in stages[stages.index("read") :] if s != "read"]
+    assert later and "read" not in stages[stages.index(later[0]) :]
+
+
+def test_flac_channel_decoded_alone_equals_the_whole_decode(tmp_path):
+    soundfile = pytest.importorskip("soundfile")
+    rng = np.random.default_rng(5)
+    frames = rng.integers(-30000, 30000, (10_000, 2)).astype(np.int16)
+    path = tmp_path / "two.flac"
+    soundfile.write(path, frames, 8000, subtype="PCM_16")
+    whole, _ = soundfile.read(path, dtype="float64", always_2d=True)
+    right = read_series(path, channel="right")
+    np.testing.assert_array_equal(right.values, whole[:, 1])
+    cut = read_series(path, channel=0, max_samples=5001)
+    np.testing.assert_array_equal(cut.values, whole[:5001, 0])
+    assert any("holds 10000 samples" in w for w in cut.warnings)

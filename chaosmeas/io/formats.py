@@ -690,17 +690,29 @@ def _read_sound(path: Path, signal, rate_variable, max_samples: int, kind: str) 
         with soundfile.SoundFile(path) as sound:
             declared, n_channels, rate = sound.frames, sound.channels, sound.samplerate
             subtype = sound.subtype
-            blocks, read = [], 0
+            labels = ["left", "right"] if n_channels == 2 else []
+            names = [str(i) for i in range(n_channels)]
+            index, why, more = pick_signal(
+                path, names, [None] * n_channels, signal, "--channel", aliases=labels
+            )
+            warnings.extend(more)
+            # the chosen channel only, decoded in blocks into one float64 array (known
+            # length) or a list of channel blocks (a stream of unknown length)
             want = min(declared, max_samples) if declared > 0 else max_samples
+            out = np.empty(want, dtype=np.float64) if declared > 0 else None
+            blocks, read = [], 0
             try:
                 while read < want:
                     block = sound.read(min(1 << 12, want - read), dtype="float64", always_2d=True)
                     if not len(block):
                         break
-                    blocks.append(block)
+                    if out is not None:
+                        out[read : read + len(block)] = block[:, index]
+                    else:
+                        blocks.append(block[:, index].copy())
                     read += len(block)
             except Exception as exc:  # libsndfile: a stream cut short
-                if not blocks:
+                if not read:
                     raise
                 detail = " ".join(str(exc).split())
                 warnings.append(
@@ -712,20 +724,14 @@ def _read_sound(path: Path, signal, rate_variable, max_samples: int, kind: str) 
         raise
     except Exception as exc:
         raise _failed(path, kind, exc) from exc
-    data = np.concatenate(blocks) if blocks else np.zeros((0, n_channels))
-    if not warnings and 0 < read < min(declared, max_samples):
+    data = out[:read] if out is not None else np.concatenate(blocks) if blocks else np.zeros(0)
+    if not any("truncated" in w for w in warnings) and 0 < read < min(declared, max_samples):
         warnings.append(
             f"the {_LABELS[kind]} file is truncated: its header promises {declared} samples "
             f"but the file holds {read}; the {read} present were read"
         )
     if len(data) == 0:
         raise InputError(f"{path.name} holds no samples")
-    labels = ["left", "right"] if n_channels == 2 else []
-    names = [str(i) for i in range(n_channels)]
-    index, why, more = pick_signal(
-        path, names, [None] * n_channels, signal, "--channel", aliases=labels
-    )
-    warnings.extend(more)
     if declared > max_samples:
         warnings.append(
             f"the recording holds {declared} samples: only the first {max_samples} were read "
@@ -742,7 +748,7 @@ def _read_sound(path: Path, signal, rate_variable, max_samples: int, kind: str) 
         "header_rate_hz": rate,
     }
     return _raw(
-        data[:, index], name=f"channel {index}", unit="full scale", rate=rate,
+        data, name=f"channel {index}", unit="full scale", rate=rate,
         rate_source=f"{_LABELS[kind]} header", metadata=metadata, warnings=warnings,
         max_samples=max_samples,
     )  # fmt: skip
