@@ -142,3 +142,23 @@ def test_flac_channel_decoded_alone_equals_the_whole_decode(tmp_path):
     cut = read_series(path, channel=0, max_samples=5001)
     np.testing.assert_array_equal(cut.values, whole[:5001, 0])
     assert any("holds 10000 samples" in w for w in cut.warnings)
+
+
+def test_listing_every_channel_reads_a_prefix_only(tmp_path, monkeypatch):
+    from chaosmeas.analysis import recording
+
+    t = np.arange(20_000)
+    frames = np.stack([np.sin(2 * np.pi * t / 40.0), np.sin(2 * np.pi * t / 57.0)], axis=1)
+    path = tmp_path / "stereo.wav"
+    wavfile.write(path, 8000, (20000 * frames).astype(np.int16))
+    caps: list[int] = []
+
+    def counting_read(*args, **kwargs):
+        caps.append(kwargs["max_samples"])
+        return read_series(*args, **kwargs)
+
+    monkeypatch.setattr(recording, "read_series", counting_read)
+    result = recording.analyse_file(path, channel="all", preset="fast")
+    assert caps == [recording.LISTING_SAMPLES, 10_000, 10_000]
+    assert [r.signal for r in result.results] == ["0", "1"]
+    assert all(len(r.series) == 10_000 for r in result.results)

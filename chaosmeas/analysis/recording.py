@@ -137,7 +137,7 @@ def analyse_file(
         )
 
     if "all" in wanted:
-        first = read_series(path, **{selector: None}, **read)
+        first = _listing_read(path, selector, read)
         wanted = list(_signals_of(first)) or [_signal_name(first)]
     results = []
     signals: tuple[str, ...] = ()
@@ -151,6 +151,21 @@ def analyse_file(
     if all(r.analysis is None for r in results) and len(results) == 1:
         raise InputError(results[0].error)
     return RecordingAnalysis(str(path), signals, tuple(results))
+
+
+#: Samples read to list a file's signals (``--column all``): the list does not depend on
+#: the record's length, so a long record is not read whole just to name its signals.
+LISTING_SAMPLES = 4096
+
+
+def _listing_read(path, selector: str, read: dict) -> Series:
+    """The file's preferred signal, read only far enough to list every signal (the whole
+    read, with its own error, when so short a prefix does not pass the checks)."""
+    short = {**read, "max_samples": min(read["max_samples"], LISTING_SAMPLES)}
+    try:
+        return read_series(path, **{selector: None}, **short)
+    except InputError:
+        return read_series(path, **{selector: None}, **read)
 
 
 def _wanted(columns, channel) -> list | None:
