@@ -102,6 +102,8 @@ def analyse_file(
     (default: a fresh one), with ``preset``'s settings applied on top. With one signal an
     unusable file or signal raises :class:`~chaosmeas.errors.InputError`; with several, a
     signal that cannot be analysed gets its ``error`` and the others go on.
+    ``progress(stage, fraction)`` is called through the read (stage ``"read"``) and
+    every stage of the analysis (see :func:`chaosmeas.analysis.pipeline.analyse`).
     """
     from chaosmeas.analysis import pipeline
     from chaosmeas.presets import ANALYSIS_PRESETS, analysis_config
@@ -127,7 +129,7 @@ def analyse_file(
 
     if wanted is None or (len(wanted) == 1 and wanted[0] != "all"):
         name = None if wanted is None else wanted[0]
-        series = read_series(path, **{selector: name}, **read)
+        series = read_series(path, **{selector: name}, **read, progress=progress)
         signal = _signal_name(series)
         analysis = _analyse(series, config, progress)
         return RecordingAnalysis(
@@ -135,13 +137,13 @@ def analyse_file(
         )
 
     if "all" in wanted:
-        first = read_series(path, **{selector: None}, **read)
+        first = _listing_read(path, selector, read)
         wanted = list(_signals_of(first)) or [_signal_name(first)]
     results = []
     signals: tuple[str, ...] = ()
     for name in wanted:
         try:
-            series = read_series(path, **{selector: name}, **read)
+            series = read_series(path, **{selector: name}, **read, progress=progress)
             signals = signals or _signals_of(series)
             results.append(SignalAnalysis(str(name), series, _analyse(series, config, progress)))
         except InputError as exc:
@@ -149,6 +151,21 @@ def analyse_file(
     if all(r.analysis is None for r in results) and len(results) == 1:
         raise InputError(results[0].error)
     return RecordingAnalysis(str(path), signals, tuple(results))
+
+
+#: Samples read to list a file's signals (``--column all``): the list does not depend on
+#: the record's length, so a long record is not read whole just to name its signals.
+LISTING_SAMPLES = 4096
+
+
+def _listing_read(path, selector: str, read: dict) -> Series:
+    """The file's preferred signal, read only far enough to list every signal (the whole
+    read, with its own error, when so short a prefix does not pass the checks)."""
+    short = {**read, "max_samples": min(read["max_samples"], LISTING_SAMPLES)}
+    try:
+        return read_series(path, **{selector: None}, **short)
+    except InputError:
+        return read_series(path, **{selector: None}, **read)
 
 
 def _wanted(columns, channel) -> list | None:
