@@ -130,3 +130,29 @@ def test_user_delay_overrides():
 def test_rejects_unusable_series(x):
     with pytest.raises(InputError):
         estimate_delay(x)
+
+
+def test_long_oversampled_record_takes_its_acf_from_every_qth_sample():
+    # a quasi-periodic record of 2^20 + 2^18 samples, period 40000 and 57000 samples: the
+    # stepped ACF (q = 2) finds the same first zero and quarter zeros as the full one
+    from chaosmeas.analysis import delay
+
+    n = (1 << 20) + (1 << 18)
+    t = np.arange(n)
+    x = np.sin(2 * np.pi * t / 40_000) + 0.5 * np.sin(2 * np.pi * t / 57_000 + 1.0)
+    assert delay.acf_step(x) == 2
+    max_lag = n // 20
+    full = delay.autocorrelation(x, max_lag)
+    stepped = delay.estimate_delay(x)
+    assert stepped.acf.size == max_lag + 1
+    assert abs(stepped.acf_zero - delay.acf_first_zero(full)) < 0.5
+    assert np.max(np.abs(stepped.acf - full)) < 1e-3
+    quarters = delay.segment_acf_zeros(x, max_lag)
+    assert np.allclose(stepped.segment_zeros, quarters, atol=1.0)
+
+
+def test_white_noise_keeps_the_full_acf_when_long():
+    from chaosmeas.analysis import delay
+
+    x = np.random.default_rng(0).standard_normal((1 << 20) + 10)
+    assert delay.acf_step(x) == 1

@@ -46,3 +46,15 @@ def test_percentages_never_round_to_a_false_zero_or_hundred():
     assert percent(0.5) == "50.0%"
     assert percent(0.9996) == "99.96%" and not percent(0.9999999).startswith("100")
     assert percent(1e-4) == "0.01%" and float(percent(1e-9).lstrip("<> ").rstrip("%")) > 0
+
+
+def test_long_record_has_bounded_bins_and_keeps_its_line():
+    from chaosmeas.analysis.spectrum import MAX_SEGMENT
+
+    t = np.arange(1_000_000)
+    rng = np.random.default_rng(0)
+    x = np.sin(2 * np.pi * 0.01234 * t) + 0.05 * rng.standard_normal(t.size)
+    s = power_spectrum(x)
+    assert s.frequencies.size == MAX_SEGMENT // 2 + 1
+    assert s.is_line_spectrum
+    assert abs(s.line_frequencies[0] - 0.01234) <= s.resolution

@@ -32,6 +32,12 @@ MIN_SAMPLES = 16
 # SEGMENT_SPREAD (ratio of the largest to the smallest zero) or one of them has none.
 N_SEGMENTS = 4
 SEGMENT_SPREAD = 1.5
+# A record longer than this whose autocorrelation at lag q = ceil(N / ACF_MAX_SAMPLES) is
+# still above OVERSAMPLED_ACF is oversampled: its ACF is computed on every q-th sample
+# (lags in steps of q, linearly interpolated to every lag), bounding the FFTs at ~2^21
+# points (a 10^7-sample record: 4.9 s of delay estimation, mostly FFTs of 2 10^7 points)
+ACF_MAX_SAMPLES = 1 << 20
+OVERSAMPLED_ACF = 0.9
 
 
 @dataclass(frozen=True)
@@ -138,6 +144,29 @@ def segment_acf_zeros(x, max_lag: int, n_segments: int = N_SEGMENTS) -> tuple:
     return tuple(zeros)
 
 
+def acf_step(x) -> int:
+    """Step q of the samples the ACF is computed from: 1, or ceil(N / ACF_MAX_SAMPLES) for
+    a long record that is oversampled (its lag-q autocorrelation, computed directly, is at
+    least ``OVERSAMPLED_ACF``): the ACF of every q-th sample at lag k then estimates the
+    ACF at lag kq, and a smooth ACF is resolved by steps of q samples."""
+    x = _as_series(x)
+    n = x.size
+    if n <= ACF_MAX_SAMPLES:
+        return 1
+    q = int(np.ceil(n / ACF_MAX_SAMPLES))
+    y = x - x.mean()
+    r_q = float(np.dot(y[:-q], y[q:]) / np.dot(y, y))
+    return q if r_q >= OVERSAMPLED_ACF else 1
+
+
+def _stepped_acf(x, max_lag: int, q: int) -> np.ndarray:
+    """ACF at lags 0..max_lag from every q-th sample, linearly interpolated (q = 1: exact)."""
+    if q == 1:
+        return autocorrelation(x, max_lag)
+    coarse = autocorrelation(x[::q], int(np.ceil(max_lag / q)))
+    return np.interp(np.arange(max_lag + 1), np.arange(coarse.size) * q, coarse)
+
+
 def _zero_is_stable(zeros) -> bool:
     if any(z is None for z in zeros):
         return False
@@ -171,6 +200,9 @@ def estimate_delay(
        to a fraction of a sample.)
     4. No MI minimum either: the ACF zero if there is one, else the lag where the ACF falls
        below 1/e, else T = 1; each with a warning.
+
+    A long oversampled record (see :func:`acf_step`) has its ACF, and its quarters' ACF
+    zeros, computed from every q-th sample, q ~ N / 2^20.
     """
     x = _as_series(x)
     n = x.size
@@ -179,7 +211,8 @@ def estimate_delay(
     max_lag = int(min(max_lag, n - 2))
     if max_lag < 2:
         raise InputError(f"max_lag must be at least 2 samples, got {max_lag}")
-    acf = autocorrelation(x, max_lag)
+    q = acf_step(x)
+    acf = _stepped_acf(x, max_lag, q)
     zero = acf_first_zero(acf)
     # an oversampled record: the MI minimum lies beyond MI_MAX_LAG samples, so the MI is
     # computed on every step-th sample (lags in steps of ``step`` samples)
@@ -188,7 +221,13 @@ def estimate_delay(
     mi = mutual_information(coarse, min(max_lag // step, MI_MAX_LAG, coarse.size - 2))
     mi_min = first_minimum(mi)
     mi_min = None if mi_min is None else int(mi_min * step)
-    segments = segment_acf_zeros(x, max_lag) if n >= N_SEGMENTS * MIN_SAMPLES else ()
+    if n < N_SEGMENTS * MIN_SAMPLES:
+        segments = ()
+    elif q == 1:
+        segments = segment_acf_zeros(x, max_lag)
+    else:
+        coarse_zeros = segment_acf_zeros(x[::q], max_lag // q)
+        segments = tuple(None if z is None else z * q for z in coarse_zeros)
 
     def result(samples, method, reason, warnings=()):
         return DelayEstimate(

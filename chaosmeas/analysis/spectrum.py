@@ -24,6 +24,11 @@ from chaosmeas.errors import InputError
 
 __all__ = ["Spectrum", "power_spectrum"]
 
+# Welch segments are at most this long (2^16 samples, 32769 bins): a long record gets
+# more averaged segments, not a finer grid whose 10^6 bins and per-peak medians cost more
+# than the rest of the analysis (10.5 s of 27 s for 10^7 samples)
+MAX_SEGMENT = 1 << 16
+
 
 @dataclass(frozen=True)
 class Spectrum:
@@ -65,7 +70,9 @@ def power_spectrum(
     own main lobe (the Hann main lobe is +-2 bins wide, so +-3 bins are excluded). The
     spectrum counts as a line spectrum when at least ``threshold`` of the power lies in
     lines. Four segments trade variance (about seven averaged periodograms) for a
-    resolution fine enough to separate a line from a narrow chaotic peak.
+    resolution fine enough to separate a line from a narrow chaotic peak. Segments are
+    capped at ``MAX_SEGMENT`` samples: a record longer than 4 x 2^16 samples is averaged
+    over more segments (resolution fs / 2^16, bounded work).
     """
     x = np.asarray(x, dtype=np.float64)
     if x.ndim != 1 or x.size < 64:
@@ -75,7 +82,7 @@ def power_spectrum(
     if not np.all(np.isfinite(x)):
         raise InputError("the series contains NaN or infinite values; remove or interpolate them")
     fs = 1.0 if sampling_rate is None else float(sampling_rate)
-    nperseg = int(min(x.size, max(64, x.size // max(1, int(segments)))))
+    nperseg = int(min(x.size, MAX_SEGMENT, max(64, x.size // max(1, int(segments)))))
     freqs, p = signal.welch(x, fs=fs, window="hann", nperseg=nperseg, detrend="constant")
     total = float(p.sum())
     if total <= 0.0:
