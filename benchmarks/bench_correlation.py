@@ -3,6 +3,7 @@
     python benchmarks/bench_correlation.py          # full table (~10-20 min on 2 cores)
     python benchmarks/bench_correlation.py --quick  # small cases only
     python benchmarks/bench_correlation.py --fixed-mass  # whole-record sums vs all pairs
+    python benchmarks/bench_correlation.py --fixed-mass --before ../main  # and the old code
 
 ``--fixed-mass`` measures :func:`chaosmeas.analysis.correlation.fixed_mass_correlation_sum`
 (TISEAN d2's strategy: every vector a partner, reference points until a target number
@@ -191,10 +192,19 @@ def run_case(system: str, n: int, method: str, cap: str) -> dict:
     return result
 
 
-def spawn(system: str, n: int, method: str, cap: str, timeout: float = TIMEOUT_S) -> dict:
+# the chaosmeas a child measures: this checkout, or --before's
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def spawn(
+    system: str, n: int, method: str, cap: str, timeout: float = TIMEOUT_S, root: Path = ROOT
+) -> dict:
     cmd = [sys.executable, __file__, "--case", system, str(n), method, cap]
+    env = dict(os.environ, PYTHONPATH=str(root))
     try:
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=True)
+        out = subprocess.run(
+            cmd, capture_output=True, text=True, timeout=timeout, check=True, env=env
+        )
     except subprocess.TimeoutExpired:
         return dict(system=system, n=n, method=method, cap=cap, timeout=True)
     except subprocess.CalledProcessError as err:
@@ -211,13 +221,18 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="small cases only")
     parser.add_argument("--case", nargs=4, metavar=("SYSTEM", "N", "METHOD", "CAP"))
     parser.add_argument("--fixed-mass", action="store_true", help="fixed-mass vs all pairs")
+    parser.add_argument(
+        "--before",
+        type=Path,
+        help="with --fixed-mass: a checkout of the previous chaosmeas, measured beside this one",
+    )
     args = parser.parse_args()
     if args.case:
         system, n, method, cap = args.case
         print(json.dumps(run_case(system, int(n), method, cap)))
         return
     if args.fixed_mass:
-        fixed_mass_table()
+        fixed_mass_table(args.before)
         return
 
     timing_cases = [
@@ -298,48 +313,56 @@ def main() -> None:
     print(f"\nwritten to {RESULTS}")
 
 
-def fixed_mass_table() -> None:
-    """Fixed-mass sums against exact all-pairs sums: time, memory and D2, one run."""
+def fixed_mass_table(before: Path | None = None) -> None:
+    """Fixed-mass sums against exact all-pairs sums: time, memory and D2, one run.
+
+    ``fm`` is the fixed-mass sum with chaosmeas' defaults (AnalysisConfig: 5000 pairs per
+    radius, 1000 reference points, the function's visit cap); with ``before`` the same
+    call is also timed on that checkout (the previous implementation), same machine,
+    same run.
+    """
     lines = [
         "Fixed-mass correlation sums (every vector a partner; reference points added per",
-        "block of 8 radii until the target pairs at m = 10) vs exact all-pairs counting;",
+        "radius until the target pairs at m = 10) vs exact all-pairs counting;",
         "m = 1..10, 100 radii up to the diameter, max norm, W = 2T, seed 0",
         f"machine: {os.cpu_count()} cores; load average at start "
         f"{' '.join(f'{v:.1f}' for v in os.getloadavg())} (shared: times are upper bounds)",
+        f"code: {'before = ' + str(before) + ', ' if before else ''}after = {ROOT}",
         "",
-        f"{'system':8} {'N':>9} {'method':12} {'wall_s':>8} {'cpu_s':>8} {'rss_MB':>7} "
+        f"{'system':8} {'N':>9} {'method':16} {'wall_s':>8} {'cpu_s':>8} {'rss_MB':>7} "
         f"{'refs':>6} {'D2':>7} {'+-':>6} {'|D2 - exact|':>12}",
     ]
     print("\n".join(lines), flush=True)
+    runs = [("", ROOT)] + ([("before ", before)] if before else [])
     cases = [
-        ("henon", 50_000, ("chaosmeas", "fm1000r300", "fm5000", "fm20000")),
-        ("lorenz", 20_000, ("chaosmeas", "fm1000r300", "fm5000")),
+        ("henon", 50_000, ("chaosmeas", "fm5000")),
+        ("lorenz", 20_000, ("chaosmeas", "fm5000")),
         ("henon", 1_000_000, ("fm5000",)),
-        ("henon", 10_000_000, ("fm5000",)),
     ]
     for system, n, methods in cases:
         exact_d2 = None
         for method in methods:
-            r = spawn(system, n, method, "all", timeout=900)
-            if r.get("timeout") or r.get("error"):
-                line = f"{system:8} {n:>9} {method:12} failed {r.get('error', 'timeout')!r}"
-            else:
-                if method == "chaosmeas":
-                    exact_d2 = r.get("d2")
-                diff = (
-                    abs(r["d2"] - exact_d2)
-                    if exact_d2 is not None and r.get("d2") is not None
-                    else None
-                )
-                name = "all pairs" if method == "chaosmeas" else method
-                line = (
-                    f"{system:8} {n:>9} {name:12} {r['wall_s']:8.2f} {r['cpu_s']:8.2f} "
-                    f"{r['rss_MB']:7.0f} {_fmt(r.get('n_reference', ''), '6d'):>6} "
-                    f"{_fmt(r.get('d2'), '7.4f'):>7} {_fmt(r.get('d2_pm'), '6.3f'):>6} "
-                    f"{_fmt(diff, '12.4f'):>12}"
-                )
-            print(line, flush=True)
-            lines.append(line)
+            for tag, root in runs if method != "chaosmeas" else runs[:1]:
+                r = spawn(system, n, method, "all", timeout=900, root=root)
+                name = tag + ("all pairs" if method == "chaosmeas" else method)
+                if r.get("timeout") or r.get("error"):
+                    line = f"{system:8} {n:>9} {name:16} failed {r.get('error', 'timeout')!r}"
+                else:
+                    if method == "chaosmeas":
+                        exact_d2 = r.get("d2")
+                    diff = (
+                        abs(r["d2"] - exact_d2)
+                        if exact_d2 is not None and r.get("d2") is not None
+                        else None
+                    )
+                    line = (
+                        f"{system:8} {n:>9} {name:16} {r['wall_s']:8.2f} {r['cpu_s']:8.2f} "
+                        f"{r['rss_MB']:7.0f} {_fmt(r.get('n_reference', ''), '6d'):>6} "
+                        f"{_fmt(r.get('d2'), '7.4f'):>7} {_fmt(r.get('d2_pm'), '6.3f'):>6} "
+                        f"{_fmt(diff, '12.4f'):>12}"
+                    )
+                print(line, flush=True)
+                lines.append(line)
     RESULTS_FM.parent.mkdir(parents=True, exist_ok=True)
     RESULTS_FM.write_text("\n".join(lines) + "\n")
     print(f"\nwritten to {RESULTS_FM}")

@@ -111,6 +111,12 @@ RADII_VECTORS = 200_000
 # reference points of the fixed-mass pilot (and of blocks above any scaling region)
 PILOT_REFERENCES = 20
 
+# a fixed-mass block stops after the pilot once its visits reach this many times the cap
+WORK_LIMIT = 5
+
+# work charged to a fixed-mass reference point besides the vectors it visits
+REFERENCE_COST = 100
+
 # distances below this many ulps of max|x| are round-off of repeated points, not geometry
 ROUND_OFF_DISTANCE = 1e3
 
@@ -285,127 +291,215 @@ def _reference_histogram(Y, order, radii, theiler, euclidean, table, base, shift
 # ---------------------------------------------------------------------------------------
 # fixed-mass sums (TISEAN d2's strategy, Hegger, Kantz & Schreiber 1999)
 #
-# The first coordinates of the vectors are dealt into boxes of equal width (a counting
-# sort, O(N), 20 bytes a vector with the first two coordinates copied into box order); a
-# reference point visits the boxes within r_top of its
-# first coordinate, so it costs its neighbourhood in m = 1, not N. The other coordinates
-# are read from the series itself (no (N, M) copy). Radii are processed in blocks, the
-# blocks in parallel; within a block reference points are added in one random order
-# until the top dimension has ``target`` pairs at the block's smallest radius.
+# Radii are processed in blocks, the blocks in parallel. For each block the vectors are
+# dealt (a counting sort, O(N), 4 bytes a vector) into a 2-D grid of boxes of side eps =
+# the block's largest radius on the first two coordinates (x_i, x_{i+T}), wrapped modulo
+# ``bs`` boxes per axis as TISEAN's make_box does: a reference point visits its own box and
+# the 8 around it, which hold every vector closer than eps in m >= 2 (max and Euclidean
+# norm alike), so its cost is its neighbourhood in the plane, ~N C_2(eps), not N C_1. The
+# m = 1 counts need no boxes: two binary searches per radius in the sorted first
+# coordinate. A block stops taking reference points once its smallest radius has
+# ``target`` pairs in the top dimension (and ``min_refs`` reference points were used),
+# or once its reference points have visited ``max_visits`` vectors (after a floor of
+# PILOT_REFERENCES).
 
 
 @njit(cache=True)
-def _box_sort(x0, lo, width, n_boxes):
-    """Vectors dealt into boxes of their first coordinate: members[start[b]:start[b+1]]
-    are the vectors (in time order) with first coordinate in box b."""
-    n = x0.size
-    start = np.zeros(n_boxes + 1, dtype=np.int64)
-    boxes = np.empty(n, dtype=np.int32)
-    for v in range(n):
-        b = min(max(int((x0[v] - lo) / width), 0), n_boxes - 1)
-        boxes[v] = b
-        start[b + 1] += 1
-    for b in range(n_boxes):
-        start[b + 1] += start[b]
+def _box_grid(x, delay, n_vectors, lo, eps, bs):
+    """Vectors dealt into boxes of side ``eps`` on (x_i, x_{i+T}), box indices modulo
+    ``bs`` (a power of two): members[start[c]:start[c+1]] are the vectors of box c in
+    time order."""
+    ib = bs - 1
+    start = np.zeros(bs * bs + 1, dtype=np.int64)
+    cell = np.empty(n_vectors, dtype=np.int32)
+    for v in range(n_vectors):
+        cx = int((x[v] - lo) / eps) & ib
+        cy = int((x[v + delay] - lo) / eps) & ib
+        c = cx * bs + cy
+        cell[v] = c
+        start[c + 1] += 1
+    for c in range(bs * bs):
+        start[c + 1] += start[c]
     fill = start[:-1].copy()
-    members = np.empty(n, dtype=np.int32)
-    for v in range(n):
-        b = boxes[v]
-        members[fill[b]] = v
-        fill[b] += 1
+    members = np.empty(n_vectors, dtype=np.int32)
+    for v in range(n_vectors):
+        c = cell[v]
+        members[fill[c]] = v
+        fill[c] += 1
     return start, members
 
 
 @njit(cache=True)
-def _reference_walk(x, delay, max_m, i, theiler, euclidean, radii, lo, width, start, members,
-                    first, second, local):  # fmt: skip
-    """local[k, b] += pairs (i, j), j outside i's Theiler window, with d_{k+1}(i, j) in bin b
-    (b = #radii <= d), for every m while d_m < radii[-1]. ``first``/``second`` are the
-    first two coordinates in box order (read in sequence; only the pairs close in both
-    read the series at random). Returns the vectors visited."""
-    r_top = radii[radii.size - 1]
-    n_boxes = start.size - 1
+def _first_coordinate_pairs(x, sorted_first, n_vectors, i, theiler, r):
+    """#{j outside i's Theiler window: |x_j - x_i| < r} by binary search in the sorted
+    first coordinate (the same comparison as the pair walk, so the count is exact)."""
     x0 = x[i]
-    x1 = x[i + delay] if max_m > 1 else 0.0
-    b_lo = min(max(int((x0 - r_top - lo) / width), 0), n_boxes - 1)
-    b_hi = min(max(int((x0 + r_top - lo) / width), 0), n_boxes - 1)
-    visited = start[b_hi + 1] - start[b_lo]
-    for s in range(start[b_lo], start[b_hi + 1]):
-        gap = abs(first[s] - x0)
-        if gap >= r_top:
-            continue
-        j = members[s]
-        if abs(j - i) <= theiler:
-            continue
-        if euclidean:
-            acc = gap * gap
-            d = np.sqrt(acc)
-            if d >= r_top:
-                continue
-            local[0, np.searchsorted(radii, d, side="right")] += 1
-            for k in range(1, max_m):
-                diff = (second[s] - x1) if k == 1 else (x[i + k * delay] - x[j + k * delay])
-                acc += diff * diff
-                d = np.sqrt(acc)
-                if d >= r_top:
-                    break
-                local[k, np.searchsorted(radii, d, side="right")] += 1
-        else:
-            d = gap
-            local[0, np.searchsorted(radii, d, side="right")] += 1
-            for k in range(1, max_m):
-                diff = abs(second[s] - x1) if k == 1 else abs(x[i + k * delay] - x[j + k * delay])
-                d = max(d, diff)
-                if d >= r_top:
-                    break
-                local[k, np.searchsorted(radii, d, side="right")] += 1
+    a = np.searchsorted(sorted_first, x0 - r, side="left")
+    while a > 0 and abs(sorted_first[a - 1] - x0) < r:
+        a -= 1
+    while a < n_vectors and not abs(sorted_first[a] - x0) < r:
+        a += 1
+    b = np.searchsorted(sorted_first, x0 + r, side="right")
+    while b < n_vectors and abs(sorted_first[b] - x0) < r:
+        b += 1
+    while b > a and not abs(sorted_first[b - 1] - x0) < r:
+        b -= 1
+    count = b - a
+    for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
+        if abs(x[j] - x0) < r:
+            count -= 1
+    return count
+
+
+@njit(cache=True)
+def _box_walk(x, delay, max_m, i, theiler, euclidean, radii, r_top, lo, eps, bs, start,
+              members, local):  # fmt: skip
+    """local[k, b] += pairs (i, j), j outside i's Theiler window, with d_{k+1}(i, j) in bin b
+    (b = #radii <= d), for m = 2, 3, ... while d_m < r_top (<= eps). Returns the vectors
+    visited."""
+    ib = bs - 1
+    x0 = x[i]
+    x1 = x[i + delay]
+    cx = int((x0 - lo) / eps)
+    cy = int((x1 - lo) / eps)
+    visited = 0
+    for ax in range(cx - 1, cx + 2):
+        for ay in range(cy - 1, cy + 2):
+            c = (ax & ib) * bs + (ay & ib)
+            visited += start[c + 1] - start[c]
+            for s in range(start[c], start[c + 1]):
+                j = members[s]
+                g0 = abs(x[j] - x0)
+                if g0 >= r_top:
+                    continue
+                g1 = abs(x[j + delay] - x1)
+                if g1 >= r_top or abs(j - i) <= theiler:
+                    continue
+                # d_m only grows with m, so its bin index is found by stepping on from
+                # the previous one (at most len(radii) steps for the whole pair)
+                nb = radii.size
+                if euclidean:
+                    acc = g0 * g0 + g1 * g1
+                    d = np.sqrt(acc)
+                    if d >= r_top:
+                        continue
+                    b = 0
+                    while b < nb and radii[b] <= d:
+                        b += 1
+                    local[1, b] += 1
+                    for k in range(2, max_m):
+                        diff = x[i + k * delay] - x[j + k * delay]
+                        acc += diff * diff
+                        d = np.sqrt(acc)
+                        if d >= r_top:
+                            break
+                        while b < nb and radii[b] <= d:
+                            b += 1
+                        local[k, b] += 1
+                else:
+                    d = max(g0, g1)
+                    b = 0
+                    while b < nb and radii[b] <= d:
+                        b += 1
+                    local[1, b] += 1
+                    for k in range(2, max_m):
+                        d = max(d, abs(x[i + k * delay] - x[j + k * delay]))
+                        if d >= r_top:
+                            break
+                        while b < nb and radii[b] <= d:
+                            b += 1
+                        local[k, b] += 1
     return visited
 
 
 @njit(cache=True, parallel=True)
-def _fixed_mass(x, delay, max_m, n_vectors, theiler, euclidean, radii, lows, highs, lo, width,
-                start, members, first, second, refs, target, min_refs, max_visits, found, mean,
-                square, used, tested):  # fmt: skip
+def _fixed_mass(x, delay, max_m, n_vectors, theiler, euclidean, radii, grid_radii, lows,
+                highs, lo, bs, sorted_first, refs, target, min_refs, max_visits, work_limit,
+                pilot, saturation, found, mean, square, used, tested):  # fmt: skip
     """Per block [lows[c], highs[c]) of radii: add reference points refs[0], refs[1], ...
-    until ``found`` at the top dimension and the block's smallest radius reaches
-    ``target`` (and at least ``min_refs`` were used), or until the reference points have
-    visited ``max_visits`` candidate vectors (after at least 20 of them). ``found`` gets the
-    cumulative pair counts, ``mean``/``square`` the sums of each reference's C and C^2,
-    ``used[c]`` the
-    reference points and ``tested[c]`` the partners they were compared with."""
+    until found[M-1] at the block's smallest radius reaches ``target`` (and at least
+    ``min_refs`` were used; ``pilot`` once C_M there exceeds ``saturation``), or until the
+    block's reference points have visited ``max_visits`` vectors (after at least
+    ``pilot`` of them). ``found`` gets the pair counts, ``mean``/``square`` the sums of
+    each reference's C and C^2, ``used[k]`` the reference points of radius k and
+    ``tested[k]`` the partners they were compared with."""
     for c in prange(lows.size):
         e0, e1 = lows[c], highs[c]
-        block = radii[e0:e1]
         rb = e1 - e0
-        local = np.zeros((max_m, rb), dtype=np.int64)
-        n_used = 0
-        n_tested = 0
+        block = radii[e0:e1].copy()
+        eps = grid_radii[e1 - 1]
+        eps_top = block[rb - 1]
+        if max_m > 1:
+            start, members = _box_grid(x, delay, n_vectors, lo, eps, bs)
+        else:
+            start = np.zeros(2, dtype=np.int64)
+            members = np.zeros(1, dtype=np.int32)
+        local = np.zeros((max_m, rb + 1), dtype=np.int64)
+        # the block's own sums (written back at the end: no two threads share a line)
+        f_found = np.zeros((max_m, rb), dtype=np.int64)
+        f_mean = np.zeros((max_m, rb))
+        f_square = np.zeros((max_m, rb))
+        f_used = np.zeros(rb, dtype=np.int64)
+        f_tested = np.zeros(rb, dtype=np.int64)
         visits = 0
-        floor = min(min_refs, 20)
+        floor = min(min_refs, pilot)
+        need = min_refs
         for a in range(refs.size):
-            if n_used >= min_refs and found[max_m - 1, e0] >= target:
-                break
-            if n_used >= floor and visits >= max_visits:
+            if a >= floor:
+                # above any scaling region (C_M already large at the block's smallest
+                # radius) the pilot's reference points suffice
+                if f_found[max_m - 1, 0] >= saturation * f_tested[0]:
+                    need = floor
+                # the visit cap stops the pursuit of the target once ``need`` reference
+                # points were used, and ``work_limit`` visits after the pilot
+                if visits >= max_visits and (a >= need or visits >= work_limit):
+                    break
+            # the block's radii stop together, when its smallest radius has its target:
+            # every radius of a block then rests on the same reference points, so the
+            # local slopes between them carry no extra noise from differing samples (a
+            # per-radius stop made them ragged enough to lose the scaling region of
+            # noisy Henon and model B records of the labelled set)
+            if f_used[0] >= need and f_found[max_m - 1, 0] >= target:
                 break
             i = refs[a]
-            local[:, :] = 0
-            visits += _reference_walk(x, delay, max_m, i, theiler, euclidean, block, lo, width,
-                                      start, members, first, second, local)  # fmt: skip
             partners = n_vectors - (min(i, theiler) + min(n_vectors - 1 - i, theiler) + 1)
-            n_used += 1
-            n_tested += partners
+            # a reference point's fixed cost (its 9 boxes, binary searches, sums) counts
+            # as REFERENCE_COST visits, so that the cap bounds the work at small radii too
+            visits += REFERENCE_COST
+            if max_m > 1:
+                for m in range(1, max_m):
+                    for b in range(rb):
+                        local[m, b] = 0
+                visits += _box_walk(x, delay, max_m, i, theiler, euclidean, block,
+                                    eps_top, lo, eps, bs, start, members,
+                                    local)  # fmt: skip
+            for b in range(rb):
+                f_used[b] += 1
+                f_tested[b] += partners
             if partners <= 0:
                 continue
-            for k in range(max_m):
+            inv = 1.0 / partners
+            for b in range(rb):
+                n1 = _first_coordinate_pairs(x, sorted_first, n_vectors, i, theiler, block[b])
+                f_found[0, b] += n1
+                f = n1 * inv
+                f_mean[0, b] += f
+                f_square[0, b] += f * f
+            for m in range(1, max_m):
                 acc = 0
                 for b in range(rb):
-                    acc += local[k, b]
-                    found[k, e0 + b] += acc
-                    f = acc / partners
-                    mean[k, e0 + b] += f
-                    square[k, e0 + b] += f * f
-        used[c] = n_used
-        tested[c] = n_tested
+                    acc += local[m, b]
+                    f_found[m, b] += acc
+                    f = acc * inv
+                    f_mean[m, b] += f
+                    f_square[m, b] += f * f
+        for b in range(rb):
+            used[e0 + b] = f_used[b]
+            tested[e0 + b] = f_tested[b]
+            for m in range(max_m):
+                found[m, e0 + b] = f_found[m, b]
+                mean[m, e0 + b] = f_mean[m, b]
+                square[m, e0 + b] = f_square[m, b]
 
 
 # ---------------------------------------------------------------------------------------
@@ -663,7 +757,7 @@ def fixed_mass_correlation_sum(
     norm: str = "max",
     target_pairs: int = 1000,
     min_references: int = 1000,
-    max_visits: int = 20_000_000,
+    max_visits: int = 1_000_000,
     saturation: float = 0.2,
     block: int = 8,
     seed: int | None = None,
@@ -674,15 +768,23 @@ def fixed_mass_correlation_sum(
     TISEAN ``d2``'s strategy (Hegger, Kantz & Schreiber 1999; Grassberger 1990): every
     delay vector outside the Theiler window is a partner, but reference points (drawn in
     one random order) are added per block of ``block`` radii only until the top dimension
-    has ``target_pairs`` pairs at the block's smallest radius, and at least
-    ``min_references`` were used; blocks where C at the top dimension already exceeds
-    ``saturation`` at the block's smallest radius (near the attractor's diameter, above
-    any scaling region) stop at ``PILOT_REFERENCES``. A block also stops once its
-    reference points (at least ``PILOT_REFERENCES``) have visited ``max_visits``
-    candidate vectors: the work bound for long records, where a reference point at large
-    r visits ~N C_1(r) vectors, and for noise-like data, whose top dimension has few pairs
-    even where m = 1 has many; ``errors`` then reflect the fewer reference points. At
-    radius r_k with K_k reference points i,
+    has ``target_pairs`` pairs at the block's smallest radius and at least
+    ``min_references`` were used (all radii of a block share their reference points, so
+    the local slopes between them are smooth; a per-radius stop, tried, made them ragged
+    enough to lose scaling regions of the labelled set). A block's partners are found by
+    TISEAN's box-assisted search, a 2-D grid of boxes of side the block's largest radius
+    on the first two delay coordinates
+    (x_i, x_{i+T}), so a reference point visits ~N C_2(r) vectors, not N C_1(r); the
+    m = 1 counts come from binary searches in the sorted series. Blocks where C at the
+    top dimension already exceeds ``saturation`` at the block's smallest radius (near the
+    attractor's diameter, above any scaling region) need only ``PILOT_REFERENCES``. The
+    pursuit of the target stops once a block's reference points (at least the
+    ``min_references``) have visited ``max_visits`` vectors, and the block stops in any
+    case (after ``PILOT_REFERENCES``) at ``WORK_LIMIT`` x ``max_visits``; each reference
+    point is also charged ``REFERENCE_COST`` visits for its fixed work. That bounds long
+    records, small radii (where the target would take most of the record) and noise-like
+    data, whose top dimension has few pairs even where m = 1 has many; such radii keep
+    fewer pairs and ``errors`` say so. At radius r_k with K_k reference points i,
 
         C_m(r_k) = sum_i #{j: |i - j| > W, ||y_i - y_j||_m < r_k} / sum_i #{j: |i - j| > W},
 
@@ -690,8 +792,9 @@ def fixed_mass_correlation_sum(
     (``errors``) is the larger of the scatter of the reference points' own C over
     sqrt(K_k) and the Poisson floor C / sqrt(pairs) (Theiler 1990). ``counts`` holds
     C * n_pairs rounded, so every consumer of :class:`CorrelationSum` reads it as usual;
-    ``support`` holds the pairs found. Cost ~ target_pairs * C_1(r) / C_M(r) per block:
-    independent of N at fixed statistics, plus an O(N) box sort of the first coordinate.
+    ``support`` holds the pairs found. Cost: at most ``max_visits`` per block, and
+    ~target_pairs * C_2(r) / C_M(r) below it, independent of N at fixed statistics, plus
+    an O(N) box sort per block and one sort of the series.
     """
     x = as_series(x)
     dims = _as_dimensions(dimensions)
@@ -715,16 +818,14 @@ def fixed_mass_correlation_sum(
     if n_vectors >= 2**31:
         raise InputError(f"{n_vectors} delay vectors exceed the 2^31 the box sort indexes")
 
-    first = x[:n_vectors]
-    lo, hi = float(first.min()), float(first.max())
-    n_boxes = int(max(1, min(n_vectors, 1 << 22)))
-    width = max((hi - lo) / n_boxes, float(radii[0]) * 1e-3, np.finfo(float).tiny)
-    width *= 1 + 1e-12
-    n_boxes = int(min(n_boxes, (hi - lo) / width + 1))
-    start, members = _box_sort(first, lo, width, n_boxes)
-    # the first two coordinates in box order: the walk reads them in sequence
-    box_first = first[members]
-    box_second = x[members + delay] if max_m > 1 else box_first
+    # the box grid covers both coordinates it is built on (x_i and x_{i+T})
+    lo = float(x.min())
+    # boxes per axis: a power of two, ~2 sqrt(N) (TISEAN: 1024), so that an attractor of
+    # dimension ~1-2 puts O(1) vectors of its own in a box; indices wrap modulo bs
+    bs = int(min(1024, max(16, 1 << int(np.ceil(np.log2(2.0 * np.sqrt(n_vectors)))))))
+    # box sides no finer than 2^-40 of the range (the integer box index stays exact)
+    grid_floor = max(float(np.ptp(x)) * 2.0**-40, np.finfo(float).tiny)
+    sorted_first = np.sort(x[:n_vectors])
     rng = np.random.default_rng(seed)
     refs = rng.permutation(n_vectors).astype(np.int64)
     edges = np.unique(np.r_[np.arange(0, radii.size, int(block)), radii.size]).astype(np.int64)
@@ -733,40 +834,20 @@ def fixed_mass_correlation_sum(
     found = np.zeros(shape, dtype=np.int64)
     mean = np.zeros(shape)
     square = np.zeros(shape)
-    used = np.zeros(lows.size, dtype=np.int64)
-    tested = np.zeros(lows.size, dtype=np.int64)
+    used = np.zeros(radii.size, dtype=np.int64)
+    tested = np.zeros(radii.size, dtype=np.int64)
     euclidean = norm == "euclidean"
+    # the kernel sides the grid with the block's largest radius (raised to the floor)
+    grid_radii = np.maximum(radii, grid_floor)
 
-    def run(blocks, min_refs):
-        sub_used = np.zeros(blocks.size, dtype=np.int64)
-        sub_tested = np.zeros(blocks.size, dtype=np.int64)
-        for e0, e1 in zip(lows[blocks], highs[blocks], strict=True):
-            found[:, e0:e1] = 0
-            mean[:, e0:e1] = 0.0
-            square[:, e0:e1] = 0.0
-        _fixed_mass(
-            x, delay, max_m, n_vectors, theiler, euclidean, radii, lows[blocks],
-            highs[blocks], lo, width, start, members, box_first, box_second, refs,
-            int(target_pairs), int(min_refs),
-            int(max_visits), found, mean, square, sub_used, sub_tested,
-        )  # fmt: skip
-        used[blocks] = sub_used
-        tested[blocks] = sub_tested
-
-    # pilot: a few reference points everywhere; then the full statistics wherever the
-    # top dimension is below saturation (where a scaling region can lie)
-    every = np.arange(lows.size)
-    run(every, min(PILOT_REFERENCES, int(min_references)))
-    if progress is not None:
-        progress(0.2)
-    top_c = found[-1, lows] / np.maximum(tested, 1)
-    more = every[(top_c < saturation) & (used < n_vectors)]
-    if more.size and int(min_references) > PILOT_REFERENCES:
-        run(more, int(min_references))
-    per_radius = np.repeat(np.arange(lows.size), highs - lows)
-    k_refs = used[per_radius].astype(np.float64)
-    n_tested = tested[per_radius].astype(np.float64)
-    C = found / np.maximum(n_tested, 1.0)
+    _fixed_mass(
+        x, delay, max_m, n_vectors, theiler, euclidean, radii, grid_radii, lows, highs, lo,
+        bs, sorted_first, refs, int(target_pairs), int(min_references), int(max_visits),
+        int(WORK_LIMIT * max_visits), PILOT_REFERENCES, float(saturation), found, mean,
+        square, used, tested,
+    )  # fmt: skip
+    k_refs = used.astype(np.float64)
+    C = found / np.maximum(tested.astype(np.float64), 1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         f_mean = mean / k_refs
         scatter = np.sqrt(np.maximum(square / k_refs - f_mean**2, 0.0) / np.maximum(k_refs - 1, 1))
@@ -789,6 +870,6 @@ def fixed_mass_correlation_sum(
         subsample_radius=None,
         pairs=found[keep],
         c_errors=errors[keep],
-        references=used[per_radius],
+        references=used.copy(),
         method="fixed_mass",
     )
