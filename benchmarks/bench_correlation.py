@@ -323,7 +323,7 @@ def fixed_mass_table(before: Path | None = None) -> None:
     """
     lines = [
         "Fixed-mass correlation sums (every vector a partner; reference points added per",
-        "radius until the target pairs at m = 10) vs exact all-pairs counting;",
+        "block of 8 radii until the target pairs at m = 10) vs exact all-pairs counting;",
         "m = 1..10, 100 radii up to the diameter, max norm, W = 2T, seed 0",
         f"machine: {os.cpu_count()} cores; load average at start "
         f"{' '.join(f'{v:.1f}' for v in os.getloadavg())} (shared: times are upper bounds)",
