@@ -15,7 +15,8 @@ D2 sweeps: the x coordinate of the Hénon map (reference D2 = 1.22) and of the L
 trajectories on the attractor), :func:`chaosmeas.analysis.analyse` with surrogates off.
 One knob changes at a time from the default :class:`AnalysisConfig` at N = 5000: the
 record length N,
-the number of reference points above the exact-count radius (``n_reference``), the number
+the pairs per radius of the fixed-mass correlation sums (``pairs_per_radius``; None =
+every pair counted exactly, O(N^2)), the number
 of radii (``n_radii``) and the largest embedding dimension M (``max_dim``). The error is
 the mean |D2 - reference| over the seeds; a run that reports no D2 counts as a miss.
 
@@ -179,10 +180,10 @@ def plot(rows: list[dict], surrogate_rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    knobs = ("n", "n_reference", "n_radii", "max_dim")
+    knobs = ("n", "pairs_per_radius", "n_radii", "max_dim")
     titles = {
         "n": "record length N",
-        "n_reference": "reference points above the exact radius",
+        "pairs_per_radius": "pairs per radius (None: all pairs)",
         "n_radii": "number of radii",
         "max_dim": "largest embedding dimension M",
     }
@@ -240,13 +241,13 @@ def main(argv=None) -> int:
         seeds = (0,)
         sizes = (1000, 3000)
         n_knob = 3000
-        references, radii, dims = (100, None), (25, 100), (6, 10)
+        pairs, radii, dims = (1000, None), (25, 100), (6, 10)
         counts, surrogate_seeds, stages_n = (19,), (0, 1), 5000
     else:
         seeds = tuple(range(args.seeds))
         sizes = tuple(n for n in (1000, 3000, 10000, 30000, 100000) if n <= args.max_n)
         n_knob = 5000
-        references, radii, dims = (100, 300, 1000, None), (13, 25, 50, 100, 200), (5, 7, 10, 12)
+        pairs, radii, dims = (300, 1000, 5000, 20000, None), (13, 25, 50, 100, 200), (5, 7, 10, 12)
         counts, surrogate_seeds, stages_n = (19, 39, 99), tuple(range(6)), args.stages_n
 
     # warm up the compiled kernels outside the timings
@@ -255,7 +256,7 @@ def main(argv=None) -> int:
     rows: list[dict] = []
     for system in ("henon", "lorenz"):
         rows += sweep(system, "n", sizes, n_knob, seeds, base)
-        rows += sweep(system, "n_reference", references, n_knob, seeds, base)
+        rows += sweep(system, "pairs_per_radius", pairs, n_knob, seeds, base)
         rows += sweep(system, "n_radii", radii, n_knob, seeds, base)
         rows += sweep(system, "max_dim", dims, n_knob, seeds, base)
         write_csv(RESULTS / "work_precision_analysis.csv", rows)
