@@ -10,19 +10,16 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from chaosmeas.sim.engine import (
-    _event_functions,
-    _phase_operator,
-    _quartic,
-    _reaction_operator,
-    _rhs,
-    _slip_event,
-    _stuck_event,
-    _stuck_mask,
+from chaosmeas.sim.dynamics import (
     contact_reactions,
     contact_slip_velocity,
     kernel_model,
+    phase_operator,
+    reaction_operator,
+    rhs,
+    stuck_mask,
 )
+from chaosmeas.sim.events import event_functions, new_scratch, quartic, slip_event, stuck_release
 from chaosmeas.sim.models.friction import PAPER_LAW_II, LawI
 from chaosmeas.sim.models.paper import model_b, violin_model
 
@@ -58,7 +55,7 @@ def test_first_crossing_agrees_with_brute_force(q):
     """The exact analysis finds the first sign change from > 0 to <= 0 that a grid of
     2e5 points finds (to the grid spacing), and none where the grid has none, also when
     two crossings fall inside one step."""
-    theta, _above = _slip_event(q, True, 0.0, TOL_THETA)
+    theta, _above = slip_event(q, True, 0.0, TOL_THETA)
     reference, values = _first_crossing(q)
     spacing = 1.0 / 200_000
     if reference <= 1.0 and theta >= reference - 2 * spacing:
@@ -69,7 +66,7 @@ def test_first_crossing_agrees_with_brute_force(q):
         # theta ~ 1e-140 and is positive again long before the first grid point
         # the grid can miss a dip narrower than its spacing; the analysis must not invent
         # one: there the function is within round-off of zero or below it
-        assert _quartic(q, theta) <= 1e-9 * max(1.0, np.abs(values).max())
+        assert quartic(q, theta) <= 1e-9 * max(1.0, np.abs(values).max())
 
 
 @pytest.mark.parametrize("theta0", [0.013, 0.5, 0.987])
@@ -83,7 +80,7 @@ def test_grazing_touch_is_found_at_the_minimum(theta0):
         a = a2.copy()
         a[0] += delta
         q = _power_to_nested(a)
-        theta, _ = _slip_event(q, True, tol, TOL_THETA)
+        theta, _ = slip_event(q, True, tol, TOL_THETA)
         if expect_event:
             assert theta == pytest.approx(theta0, abs=1e-9)
         else:
@@ -96,12 +93,12 @@ def test_touch_right_after_a_switch_does_not_fire():
     tol = 1e-10
     # g = 1e-3 theta^2 - 1e-3 theta * 1e-9: dips to about -2.5e-22 right after 0
     q = _power_to_nested(np.array([0.0, -1e-12, 1e-3, 0.0, 0.0]))
-    theta, above = _slip_event(q, False, tol, TOL_THETA)
+    theta, above = slip_event(q, False, tol, TOL_THETA)
     assert theta == 2.0
     assert above  # the function rose above the tolerance later in the step
     # once armed, a later touch in another step counts
     q_touch = _power_to_nested(np.array([0.4 * 0.25 + 0.5 * tol, -0.4, 0.4, 0.0, 0.0]))
-    assert _slip_event(q_touch, True, tol, TOL_THETA)[0] == pytest.approx(0.5, abs=1e-9)
+    assert slip_event(q_touch, True, tol, TOL_THETA)[0] == pytest.approx(0.5, abs=1e-9)
 
 
 @pytest.mark.parametrize("modes", [[-1, -1], [0, -1], [-1, 0], [0, 1], [1, 0], [0, 0]])
@@ -113,16 +110,16 @@ def test_phase_operators_reproduce_the_eliminated_reactions(modes):
     mdl = kernel_model(model)
     n, k = model.n_dof, model.n_contacts
     modes = np.array(modes)
-    mask = _stuck_mask(modes)
+    mask = stuck_mask(modes)
     lin, drive, const, slip_dir = np.empty((n, 3 * n)), np.empty(n), np.empty(n), np.empty((k, n))
-    _phase_operator(mdl, modes, mask, lin, drive, const, slip_dir)
+    phase_operator(mdl, modes, mask, lin, drive, const, slip_dir)
     r_lin, r_drive, r_const, r_slip = (
         np.empty((k, 2 * n)),
         np.empty(k),
         np.empty(k),
         np.empty((k, k)),
     )
-    _reaction_operator(mdl, modes, mask, r_lin, r_drive, r_const, r_slip)
+    reaction_operator(mdl, modes, mask, r_lin, r_drive, r_const, r_slip)
     rng = np.random.default_rng(7)
     v_r = contact_slip_velocity
     for _ in range(10):
@@ -130,7 +127,7 @@ def test_phase_operators_reproduce_the_eliminated_reactions(modes):
         speed = modes * v_r(model, y)
         mu = np.where(modes != 0, _mu_branch(speed), 0.0)
         dy = np.empty(2 * n)
-        _rhs(mdl, 0.0, y, modes, mask, np.empty(n), np.empty(k), np.empty(k), dy)
+        rhs(mdl, 0.0, y, modes, mask, np.empty(n), np.empty(k), np.empty(k), dy)
         np.testing.assert_allclose(lin[:, : 2 * n] @ y + const + slip_dir.T @ mu, dy[1::2],
                                    rtol=0, atol=1e-12)  # fmt: skip
         reactions = contact_reactions(model, 0.0, y, modes)
@@ -169,16 +166,17 @@ def test_stuck_reaction_that_exceeds_the_bound_between_samples_is_released(exces
     rc[1, 0] = -0.25 * r2
     rc[2, 0] = r2
     h, n_samples = 0.1, 4
-    scratch, work = np.empty(2), np.empty(1)
+    work = new_scratch(1, 1)
     f, z, lam = np.empty(1), np.empty(1), np.empty(1)
-    samples = np.empty((n_samples + 1, 1))
+    samples = work.samples
+    assert samples.shape == (n_samples + 1, 1)
     for s in range(n_samples + 1):
         theta = s / n_samples
         t1 = 1 - theta
         y = rc[0] + theta * (rc[1] + t1 * rc[2])
-        _event_functions(mdl, theta * h, y, modes, 1, f, z, lam, samples[s])
+        event_functions(mdl, theta * h, y, modes, 1, f, z, lam, samples[s])
     assert np.all(samples > 0.0)  # the samples alone see no release
-    theta = _stuck_event(mdl, rc, 0.0, h, modes, 1, 0, samples, 1e-13, f, z, lam, scratch, work)
+    theta = stuck_release(mdl, rc, 0.0, h, modes, 1, 0, 1e-13, work)
     if excess < 0:
         assert theta == 2.0
     else:

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from chaosmeas.errors import SceneError
-from chaosmeas.sim.engine import _rhs, _stuck_mask, kernel_model
+from chaosmeas.sim.dynamics import kernel_model
+from chaosmeas.sim.dynamics import rhs as _rhs
+from chaosmeas.sim.dynamics import stuck_mask as _stuck_mask
 from chaosmeas.sim.models.friction import PAPER_LAW_II, LawI, friction_derivative
 from chaosmeas.sim.models.paper import model_a, model_b, replace_parameter, violin_model
 

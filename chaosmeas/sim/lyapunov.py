@@ -32,14 +32,15 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError
-from chaosmeas.sim.engine import IntegratorOptions, kernel_model, simulate
+from chaosmeas.sim.dynamics import kernel_model
+from chaosmeas.sim.engine import IntegratorOptions, simulate
 from chaosmeas.sim.models.paper import StickSlipModel
 from chaosmeas.sim.variational import (
-    _field,
-    _jacobian,
-    _post_event_state,
-    _projected_inverse_mass,
-    _saltation,
+    flow,
+    jacobian_at,
+    post_event_state,
+    projected_inverse_mass,
+    saltation,
     workspace,
 )
 
@@ -147,7 +148,7 @@ def _rk4_segment(mdl, t_a, t_b, y, modes, q, k, h_max, work, jac, buf):
     if span <= 0.0:
         return
     m = y.size
-    sub_full = mdl[16]
+    sub_full = mdl.sub_full
     from_mask = 0
     for j in range(modes.size):
         if modes[j] == 0:
@@ -200,8 +201,8 @@ def _augmented(mdl, t, x, modes, k, work, jac, out):
     for i in range(m):
         ys[i] = x[i, 0]
     fy = work[5]
-    _field(mdl, t, ys, modes, work, fy)
-    _jacobian(mdl, ys, modes, work, jac)
+    flow(mdl, t, ys, modes, work, fy)
+    jacobian_at(mdl, ys, modes, work, jac)
     for i in range(m):
         out[i, 0] = fy[i]
         for c in range(k):
@@ -255,7 +256,7 @@ def _set_flow_column(mdl, t, y, modes, q, work, reference_norm):
     """Column 0 <- f(t, y) / reference_norm (the propagated flow direction, exactly).
     Returns |f(t, y)|."""
     fy = work[6]
-    _field(mdl, t, y, modes, work, fy)
+    flow(mdl, t, y, modes, work, fy)
     norm = 0.0
     for i in range(y.size):
         norm += fy[i] * fy[i]
@@ -299,8 +300,8 @@ def _benettin(
         if modes[j] == 0:
             mask |= 1 << j
     if mask != 0:
-        minv = mdl[0]
-        _projected_inverse_mass(mdl, mask, pm)
+        minv = mdl.minv
+        projected_inverse_mass(mdl, mask, pm)
         # Pi_S = (Pi_S M^-1) M; M = inverse of minv
         mass = np.linalg.inv(minv)
         for c in range(m):
@@ -351,8 +352,8 @@ def _benettin(
             k = _gram_schmidt(q, k, 0, sums, 1e-300)
             if autonomous:
                 flow_norm = flow_norm_new
-            _post_event_state(mdl, y, modes, work, y_plus)
-            code = _saltation(mdl, t_next, y, before, y_plus, modes, work, sal)
+            post_event_state(mdl, y, modes, work, y_plus)
+            code = saltation(mdl, t_next, y, before, y_plus, modes, work, sal)
             for i in range(m):
                 y[i] = y_plus[i]
             if code >= 0:

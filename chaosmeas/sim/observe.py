@@ -1,8 +1,9 @@
 """Observers of a stick-slip run: what the engine records, and where.
 
 All observers write into preallocated buffers from inside the compiled integration loop
-(:mod:`chaosmeas.sim.engine`); a full buffer hands control back to Python, which grows it
-and resumes the kernel from (t, y, modes). Three records:
+(:mod:`chaosmeas.sim.engine`): a :class:`Recorder` for samples and section points, an
+:class:`EventBuffer` for the event log. A full buffer hands control back to Python, which
+grows it and resumes the kernel from (t, y, modes). Three records:
 
 * uniform samples on the grid t_k = t0 + k/rate (k integer, never accumulated), taken
   from the integrator's dense output;
@@ -17,9 +18,12 @@ Modes: -1 slip with v_r < 0, 0 stick, +1 slip with v_r > 0.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+
+from chaosmeas.sim.integrator import dense_value
 
 SECTION_NONE = 0
 SECTION_STROBOSCOPIC = 1
@@ -34,10 +38,36 @@ C_SAMPLE_NEXT = 4
 C_SECTIONS = 5
 C_SECTION_NEXT = 6
 C_LOGGED = 7
-C_INITIALISED = 8
-C_WINDOW_EVENTS = 9
-C_DETAIL = 10
-N_COUNTERS = 11
+C_WINDOW_EVENTS = 8
+N_COUNTERS = 9
+
+
+class Recorder(NamedTuple):
+    """What to record and where (the kernel's view): uniform samples at t0 + k/rate
+    (rate 0: none) and the section (``section_kind``: stroboscopic at eta t = phi + 2 pi m,
+    or the stick -> slip events of ``section_contact``)."""
+
+    t0: float
+    rate: float
+    section_kind: np.int64
+    phi: float
+    eta: float  # forcing frequency of the stroboscopic section (1 if none)
+    section_contact: np.int64
+    samples_t: np.ndarray
+    samples_y: np.ndarray
+    sections_t: np.ndarray
+    sections_y: np.ndarray
+
+
+class EventBuffer(NamedTuple):
+    """The event log's buffers (``enabled`` 0: transitions are counted, not logged)."""
+
+    enabled: np.int64
+    t: np.ndarray
+    contact: np.ndarray
+    mode_from: np.ndarray
+    mode_to: np.ndarray
+    y: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -89,77 +119,78 @@ def stick_intervals(
 
 
 @njit(cache=True)
-def _dense_value(rc, theta, out):
-    """Dormand-Prince continuous extension (Hairer's CONTD5), theta in [0, 1]."""
-    t1 = 1.0 - theta
-    for i in range(out.size):
-        out[i] = rc[0, i] + theta * (
-            rc[1, i] + t1 * (rc[2, i] + theta * (rc[3, i] + t1 * rc[4, i]))
-        )
-
-
-@njit(cache=True)
-def _next_record_time(t0, rate, section_kind, phi, eta, counters):
-    """Earliest time at which :func:`_record_interval` has something to record (inf if
+def next_record_time(rec, counters):
+    """Earliest time at which :func:`record_interval` has something to record (inf if
     nothing): the integrator skips the call for steps that end before it."""
     t_next = np.inf
-    if rate > 0.0:
-        t_next = t0 + counters[C_SAMPLE_NEXT] / rate
-    if section_kind == SECTION_STROBOSCOPIC:
-        t_next = min(t_next, (phi + 2.0 * np.pi * counters[C_SECTION_NEXT]) / eta)
+    if rec.rate > 0.0:
+        t_next = rec.t0 + counters[C_SAMPLE_NEXT] / rec.rate
+    if rec.section_kind == SECTION_STROBOSCOPIC:
+        t_next = min(t_next, (rec.phi + 2.0 * np.pi * counters[C_SECTION_NEXT]) / rec.eta)
     return t_next
 
 
 @njit(cache=True)
-def _record_interval(
-    rc,
-    t_a,
-    h,
-    t_b,
-    t0,
-    rate,
-    section_kind,
-    phi,
-    eta,
-    samples_t,
-    samples_y,
-    sections_t,
-    sections_y,
-    counters,
-    scratch,
-):
+def record_interval(rc, t_a, h, t_b, rec, counters, scratch):
     """Record the uniform samples and stroboscopic points in (t_a, t_b] (t_a itself for
     k = 0) from the interpolant ``rc`` of the phase [t_a, t_a + h]. Returns True when a
     buffer is full (the caller then redoes the phase after the buffer has grown).
     """
+    rate = rec.rate
     if rate > 0.0:
+        samples_t, samples_y = rec.samples_t, rec.samples_y
         while True:
             k = counters[C_SAMPLE_NEXT]
-            ts = t0 + k / rate
+            ts = rec.t0 + k / rate
             if ts > t_b:
                 break
             n = counters[C_SAMPLES]
             if n >= samples_t.size:
                 return True
             theta = (ts - t_a) / h if h > 0.0 else 0.0
-            _dense_value(rc, min(max(theta, 0.0), 1.0), scratch)
+            dense_value(rc, min(max(theta, 0.0), 1.0), scratch)
             samples_t[n] = ts
             samples_y[n, :] = scratch
             counters[C_SAMPLES] = n + 1
             counters[C_SAMPLE_NEXT] = k + 1
-    if section_kind == SECTION_STROBOSCOPIC:
+    if rec.section_kind == SECTION_STROBOSCOPIC:
+        sections_t, sections_y = rec.sections_t, rec.sections_y
         while True:
             m = counters[C_SECTION_NEXT]
-            ts = (phi + 2.0 * np.pi * m) / eta
+            ts = (rec.phi + 2.0 * np.pi * m) / rec.eta
             if ts > t_b:
                 break
             n = counters[C_SECTIONS]
             if n >= sections_t.size:
                 return True
             theta = (ts - t_a) / h if h > 0.0 else 0.0
-            _dense_value(rc, min(max(theta, 0.0), 1.0), scratch)
+            dense_value(rc, min(max(theta, 0.0), 1.0), scratch)
             sections_t[n] = ts
             sections_y[n, :] = scratch
             counters[C_SECTIONS] = n + 1
             counters[C_SECTION_NEXT] = m + 1
     return False
+
+
+@njit(cache=True)
+def log_changes(t, y_event, y, before, modes, rec, log, counters):
+    """Count, log and section the mode changes before -> modes at time t: the log keeps
+    the state y_event on the switching surface, the event section the state y after it."""
+    for j in range(modes.size):
+        if modes[j] == before[j]:
+            continue
+        counters[C_EVENTS] += 1
+        counters[C_WINDOW_EVENTS] += 1
+        if log.enabled == 1:
+            n = counters[C_LOGGED]
+            log.t[n] = t
+            log.contact[n] = j
+            log.mode_from[n] = before[j]
+            log.mode_to[n] = modes[j]
+            log.y[n, :] = y_event
+            counters[C_LOGGED] = n + 1
+        if rec.section_kind == SECTION_EVENT and j == rec.section_contact and before[j] == 0:
+            n = counters[C_SECTIONS]
+            rec.sections_t[n] = t
+            rec.sections_y[n, :] = y
+            counters[C_SECTIONS] = n + 1

@@ -36,14 +36,9 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError
-from chaosmeas.sim.engine import (
-    _event_functions,
-    _rhs,
-    _snap,
-    _stuck_mask,
-    kernel_model,
-)
-from chaosmeas.sim.models.friction import _dmu_slip
+from chaosmeas.sim.dynamics import kernel_model, rhs, snap, stuck_mask
+from chaosmeas.sim.events import event_functions
+from chaosmeas.sim.models.friction import dmu_slip
 from chaosmeas.sim.models.paper import StickSlipModel
 
 
@@ -69,9 +64,10 @@ def workspace(n_dof, n_contacts):
 
 
 @njit(cache=True)
-def _damping_jacobian(mdl, y, modes, dfdp):
+def damping_jacobian(mdl, y, modes, dfdp):
     """dfdp <- d f_free / d p = -C - sum over slipping contacts F_N omega mu' G_j^T G_j."""
-    cc, g, load, fp, fcode, v0, vs = mdl[2], mdl[3], mdl[5], mdl[8], mdl[9], mdl[10], mdl[11]
+    cc, g, load = mdl.damping, mdl.contacts, mdl.normal_load
+    fp, fcode, v0, vs = mdl.friction_params, mdl.friction_code, mdl.v0, mdl.velocity_scale
     n = cc.shape[0]
     for i in range(n):
         for l in range(n):
@@ -85,16 +81,16 @@ def _damping_jacobian(mdl, y, modes, dfdp):
             w += g[j, l] * y[2 * l + 1]
         v_r = vs * w - v0
         # F_R = -s F_N mu(s v_r): d F_R / d p = -F_N vs mu'(s v_r) G_j (s^2 = 1)
-        coeff = load[j] * vs * _dmu_slip(fcode, fp, s * v_r)
+        coeff = load[j] * vs * dmu_slip(fcode, fp, s * v_r)
         for i in range(n):
             for l in range(n):
                 dfdp[i, l] -= coeff * g[j, i] * g[j, l]
 
 
 @njit(cache=True)
-def _projected_inverse_mass(mdl, mask, pm):
+def projected_inverse_mass(mdl, mask, pm):
     """pm <- Pi_S M^-1 = M^-1 - M^-1 G^T A_S G M^-1 (A_S zero outside the stuck set)."""
-    minv, g, hh, sub_a = mdl[0], mdl[3], mdl[4], mdl[15]
+    minv, g, hh, sub_a = mdl.minv, mdl.contacts, mdl.contacts_minv, mdl.sub_a
     n = minv.shape[0]
     k = g.shape[0]
     for i in range(n):
@@ -112,14 +108,14 @@ def _projected_inverse_mass(mdl, mask, pm):
 
 
 @njit(cache=True)
-def _jacobian(mdl, y, modes, work, jac):
+def jacobian_at(mdl, y, modes, work, jac):
     """jac <- Jacobian of the vector field of the mode combination ``modes`` at y."""
-    kk = mdl[1]
+    kk = mdl.stiffness
     n = kk.shape[0]
     dfdp, pm = work[3], work[4]
-    mask = _stuck_mask(modes)
-    _damping_jacobian(mdl, y, modes, dfdp)
-    _projected_inverse_mass(mdl, mask, pm)
+    mask = stuck_mask(modes)
+    damping_jacobian(mdl, y, modes, dfdp)
+    projected_inverse_mass(mdl, mask, pm)
     for r in range(2 * n):
         for c in range(2 * n):
             jac[r, c] = 0.0
@@ -136,26 +132,27 @@ def _jacobian(mdl, y, modes, work, jac):
 
 
 @njit(cache=True)
-def _field(mdl, t, y, modes, work, out):
-    _rhs(mdl, t, y, modes, _stuck_mask(modes), work[0], work[1], work[2], out)
+def flow(mdl, t, y, modes, work, out):
+    rhs(mdl, t, y, modes, stuck_mask(modes), work[0], work[1], work[2], out)
 
 
 @njit(cache=True)
-def _reaction_gradient(mdl, t, y, modes, j, work, grad):
+def reaction_gradient(mdl, t, y, modes, j, work, grad):
     """grad <- d lambda_j / d y of stuck contact j; returns (lambda_j, d lambda_j / d t).
 
     lambda_S = -A_S H f_free(t, y), so d lambda_j = -sum_b A_jb H_b. d f_free, with
-    d f_free/d q = -K, d f_free/d p from :func:`_damping_jacobian` and
+    d f_free/d q = -K, d f_free/d p from :func:`damping_jacobian` and
     d f_free/d t = -famp eta sin(eta t) from the forcing.
     """
-    kk, hh, famp, eta, forced, sub_a = mdl[1], mdl[4], mdl[12], mdl[13], mdl[14], mdl[15]
+    kk, hh, famp, eta, sub_a = mdl.stiffness, mdl.contacts_minv, mdl.forcing, mdl.eta, mdl.sub_a
+    forced = mdl.forced
     n = kk.shape[0]
     k = hh.shape[0]
     dfdp = work[3]
-    mask = _stuck_mask(modes)
-    _rhs(mdl, t, y, modes, mask, work[0], work[1], work[2], work[11])
+    mask = stuck_mask(modes)
+    rhs(mdl, t, y, modes, mask, work[0], work[1], work[2], work[11])
     lam_j = work[2][j]
-    _damping_jacobian(mdl, y, modes, dfdp)
+    damping_jacobian(mdl, y, modes, dfdp)
     for i in range(2 * n):
         grad[i] = 0.0
     dldt = 0.0
@@ -174,12 +171,12 @@ def _reaction_gradient(mdl, t, y, modes, j, work, grad):
 
 
 @njit(cache=True)
-def _trigger(mdl, t, y_minus, before, after, work):
+def trigger_contact(mdl, t, y_minus, before, after, work):
     """The contact whose switching surface was crossed: among the contacts that changed
     mode, the one whose event function (old modes) is closest to zero; others were
     pushed over by the change (released by the new reaction balance)."""
     out = work[8]
-    _event_functions(mdl, t, y_minus, before, _stuck_mask(before), work[0], work[1], work[2], out)
+    event_functions(mdl, t, y_minus, before, stuck_mask(before), work[0], work[1], work[2], out)
     best = -1
     best_val = np.inf
     for j in range(before.size):
@@ -190,18 +187,18 @@ def _trigger(mdl, t, y_minus, before, after, work):
 
 
 @njit(cache=True)
-def _saltation(mdl, t, y_minus, before, y_plus, after, work, sal):
+def saltation(mdl, t, y_minus, before, y_plus, after, work, sal):
     """sal <- S = I + (f+ - f-) n^T / (n^T f- + dh/dt) for the transition before -> after
     at time t (y_minus on the surface, y_plus after the snap). Returns the trigger contact
     (-1 if no mode changed: S = I)."""
-    g = mdl[3]
+    g = mdl.contacts
     n = g.shape[1]
     m = 2 * n
     f_minus, f_plus, normal = work[5], work[6], work[7]
     for r in range(m):
         for c in range(m):
             sal[r, c] = 1.0 if r == c else 0.0
-    j = _trigger(mdl, t, y_minus, before, after, work)
+    j = trigger_contact(mdl, t, y_minus, before, after, work)
     if j < 0:
         return -1
     dhdt = 0.0
@@ -212,13 +209,13 @@ def _saltation(mdl, t, y_minus, before, y_plus, after, work, sal):
         for l in range(n):
             normal[2 * l + 1] = s * g[j, l]
     else:
-        lam_j, dldt = _reaction_gradient(mdl, t, y_minus, before, j, work, normal)
+        lam_j, dldt = reaction_gradient(mdl, t, y_minus, before, j, work, normal)
         sign = 1.0 if lam_j > 0.0 else -1.0
         for i in range(m):
             normal[i] *= -sign
         dhdt = -sign * dldt
-    _field(mdl, t, y_minus, before, work, f_minus)
-    _field(mdl, t, y_plus, after, work, f_plus)
+    flow(mdl, t, y_minus, before, work, f_minus)
+    flow(mdl, t, y_plus, after, work, f_plus)
     denominator = dhdt
     for i in range(m):
         denominator += normal[i] * f_minus[i]
@@ -233,11 +230,11 @@ def _saltation(mdl, t, y_minus, before, y_plus, after, work, sal):
 
 
 @njit(cache=True)
-def _post_event_state(mdl, y_minus, after, work, y_plus):
+def post_event_state(mdl, y_minus, after, work, y_plus):
     """y_plus <- y_minus snapped onto the stick constraints of ``after``."""
     for i in range(y_minus.size):
         y_plus[i] = y_minus[i]
-    _snap(mdl, y_plus, after, work[9], work[10])
+    snap(mdl, y_plus, after, work[9], work[10])
 
 
 # ---------------------------------------------------------------------------------------
@@ -269,7 +266,7 @@ def jacobian(model: StickSlipModel, y, modes) -> np.ndarray:
     """
     y, modes = _state(model, y), _modes(model, modes)
     jac = np.empty((model.n_state, model.n_state))
-    _jacobian(kernel_model(model), y, modes, workspace(model.n_dof, model.n_contacts), jac)
+    jacobian_at(kernel_model(model), y, modes, workspace(model.n_dof, model.n_contacts), jac)
     return jac
 
 
@@ -277,7 +274,7 @@ def vector_field(model: StickSlipModel, t: float, y, modes) -> np.ndarray:
     """The engine's vector field f(t, y) of mode combination ``modes``."""
     y, modes = _state(model, y), _modes(model, modes)
     out = np.empty(model.n_state)
-    _field(kernel_model(model), float(t), y, modes, workspace(model.n_dof, model.n_contacts), out)
+    flow(kernel_model(model), float(t), y, modes, workspace(model.n_dof, model.n_contacts), out)
     return out
 
 
@@ -292,9 +289,9 @@ def saltation_matrix(model: StickSlipModel, t: float, y_minus, modes_before, mod
     mdl = kernel_model(model)
     work = workspace(model.n_dof, model.n_contacts)
     y_plus = np.empty(model.n_state)
-    _post_event_state(mdl, y_minus, after, work, y_plus)
+    post_event_state(mdl, y_minus, after, work, y_plus)
     sal = np.empty((model.n_state, model.n_state))
-    if _saltation(mdl, float(t), y_minus, before, y_plus, after, work, sal) == -2:
+    if saltation(mdl, float(t), y_minus, before, y_plus, after, work, sal) == -2:
         raise InputError(
             "grazing transition: the vector field is tangent to the switching surface "
             "there, so no saltation matrix exists; pick a transversal crossing"
@@ -302,4 +299,17 @@ def saltation_matrix(model: StickSlipModel, t: float, y_minus, modes_before, mod
     return sal
 
 
-__all__ = ["jacobian", "saltation_matrix", "vector_field", "workspace"]
+__all__ = [
+    "damping_jacobian",
+    "flow",
+    "jacobian",
+    "jacobian_at",
+    "post_event_state",
+    "projected_inverse_mass",
+    "reaction_gradient",
+    "saltation",
+    "saltation_matrix",
+    "trigger_contact",
+    "vector_field",
+    "workspace",
+]

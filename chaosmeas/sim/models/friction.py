@@ -14,9 +14,10 @@ Two laws, as swappable values:
 * :class:`LawII` (figure 3b): mu(v_r) = (mu0 - mu1)/(1 + lam |v_r|) + mu1 + alpha v_r^2.
 
 For the compiled engine every law is reduced to an integer ``code`` and a fixed-length
-float64 ``params`` array, evaluated by :func:`_mu_slip` (and its derivative). Inside a slip
-mode of direction s = sgn(v_r) the engine evaluates mu on the *analytic continuation* of
-that branch, with the speed s*v_r allowed to become slightly negative: integrator stages
+float64 ``params`` array, evaluated by :func:`mu_slip` (and its derivative
+:func:`dmu_slip`). Inside a slip mode of direction s = sgn(v_r) the engine evaluates mu on
+the *analytic continuation* of that branch, with the speed s*v_r allowed to become
+slightly negative: integrator stages
 that overshoot v_r = 0 by round-off then see a smooth vector field instead of the kink of
 |v_r|, which keeps the dense output accurate up to the event.
 """
@@ -32,7 +33,6 @@ from chaosmeas.errors import SceneError
 
 LAW_I_CODE = 1
 LAW_II_CODE = 2
-N_PARAMS = 4
 
 
 def _check_nonnegative(**values: float) -> None:
@@ -108,7 +108,7 @@ FIG3D_LAW_II = LawII(mu0=0.4, mu1=0.1, lam=99.4, alpha=0.7)
 
 
 @njit(cache=True)
-def _mu_slip(code, params, speed):
+def mu_slip(code, params, speed):
     """mu on a slip branch as a function of speed = sgn(v_r) v_r (may dip below 0)."""
     if code == LAW_I_CODE:
         return params[1]
@@ -116,7 +116,7 @@ def _mu_slip(code, params, speed):
 
 
 @njit(cache=True)
-def _dmu_slip(code, params, speed):
+def dmu_slip(code, params, speed):
     """d mu / d speed on a slip branch (speed = sgn(v_r) v_r)."""
     if code == LAW_I_CODE:
         return 0.0
@@ -129,16 +129,16 @@ def _mu(code, params, v_r):
     """mu(v_r) of the law; mu0 (the static coefficient) at v_r == 0."""
     if v_r == 0.0:
         return params[0]
-    return _mu_slip(code, params, abs(v_r))
+    return mu_slip(code, params, abs(v_r))
 
 
 @njit(cache=True)
 def _dmu(code, params, v_r):
     """d mu / d v_r for v_r != 0 (the law is even in v_r, so the sign of v_r enters)."""
     if v_r > 0.0:
-        return _dmu_slip(code, params, v_r)
+        return dmu_slip(code, params, v_r)
     if v_r < 0.0:
-        return -_dmu_slip(code, params, -v_r)
+        return -dmu_slip(code, params, -v_r)
     return np.nan
 
 

@@ -1,0 +1,217 @@
+"""The stepper of the engine: Runge-Kutta tableau, stages, step-size control, dense output.
+
+Dormand-Prince 5(4) (Dormand & Prince 1980; Hairer, Norsett & Wanner, *Solving ODEs I*,
+II.5, code DOPRI5): seven stages with FSAL, the embedded 4th-order error estimate, PI
+step-size control (beta = 0.04) and the 4th-order continuous extension CONTD5, stored
+in the nested form
+
+    y(theta) = r0 + theta (r1 + (1 - theta) (r2 + theta (r3 + (1 - theta) r4))),
+
+on which events are located (:mod:`chaosmeas.sim.events`). The stages evaluate the
+assembled vector field of the current phase (:func:`chaosmeas.sim.dynamics.phase_field`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from chaosmeas.errors import InputError
+from chaosmeas.sim.dynamics import phase_field
+
+# Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, II.5)
+A21 = 1.0 / 5.0
+A31, A32 = 3.0 / 40.0, 9.0 / 40.0
+A41, A42, A43 = 44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0
+A51, A52, A53, A54 = 19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0
+A61, A62, A63 = 9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0
+A64, A65 = 49.0 / 176.0, -5103.0 / 18656.0
+B1, B3, B4, B5, B6 = 35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0
+C2, C3, C4, C5 = 0.2, 0.3, 0.8, 8.0 / 9.0
+E1, E3, E4 = 71.0 / 57600.0, -71.0 / 16695.0, 71.0 / 1920.0
+E5, E6, E7 = -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0
+D1, D3 = -12715105075.0 / 11282082432.0, 87487479700.0 / 32700410799.0
+D4, D5 = -10690763975.0 / 1880347072.0, 701980252875.0 / 199316789632.0
+D6, D7 = -1453857185.0 / 822651844.0, 69997945.0 / 29380423.0
+# the same tableau as arrays for the stage loop (row 6 = B: FSAL)
+DP_A = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [A21, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [A31, A32, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [A41, A42, A43, 0.0, 0.0, 0.0, 0.0],
+        [A51, A52, A53, A54, 0.0, 0.0, 0.0],
+        [A61, A62, A63, A64, A65, 0.0, 0.0],
+        [B1, 0.0, B3, B4, B5, B6, 0.0],
+    ]
+)
+DP_C = np.array([0.0, C2, C3, C4, C5, 1.0, 1.0])
+DP_STAGES = 7
+# rows of the dense output (nested form above)
+DP_DENSE_ROWS = 5
+
+
+@dataclass(frozen=True)
+class IntegratorOptions:
+    """Tolerances and guards of :func:`chaosmeas.sim.engine.simulate`.
+
+    ``h_max`` is further limited to 1/8 of the forcing period for forced models.
+    ``max_events_per_time`` caps transitions per unit of model time (chattering/Zeno
+    guard); ``max_events`` optionally caps them in total.
+    """
+
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    event_tol: float = 1e-12
+    h_max: float = math.inf
+    max_events_per_time: float = 1e4
+    max_steps: int = 10**9
+    max_events: int | None = None
+
+    def __post_init__(self) -> None:
+        for key in ("rtol", "atol", "event_tol", "h_max", "max_events_per_time"):
+            value = getattr(self, key)
+            if not (value > 0):
+                raise InputError(f"integrator option {key} = {value!r}: must be > 0")
+        if self.max_steps < 1:
+            raise InputError("integrator option max_steps must be >= 1")
+
+
+class Tolerances(NamedTuple):
+    """:class:`IntegratorOptions` as the compiled kernel reads them."""
+
+    rtol: float
+    atol: float
+    event_tol: float
+    h_max: float
+    max_events_per_time: float
+    max_steps: np.int64
+    max_events: np.int64  # -1: no cap
+
+
+def kernel_tolerances(options: IntegratorOptions, h_max: float) -> Tolerances:
+    """The kernel's view of ``options`` with the model's step limit ``h_max``."""
+    return Tolerances(
+        float(options.rtol),
+        float(options.atol),
+        float(options.event_tol),
+        float(h_max),
+        float(options.max_events_per_time),
+        np.int64(options.max_steps),
+        np.int64(-1 if options.max_events is None else options.max_events),
+    )
+
+
+class Stepper(NamedTuple):
+    """Workspace of one Runge-Kutta step: stage derivatives (rows), the stage state, the
+    new state and the dense-output rows of the accepted step."""
+
+    ks: np.ndarray  # (stages, m)
+    y_stage: np.ndarray  # (m,)
+    y_new: np.ndarray  # (m,)
+    dense: np.ndarray  # (dense rows, m)
+
+
+@njit(cache=True)
+def new_stepper(m):
+    """Workspace of :class:`Stepper` for a state of m entries."""
+    return Stepper(np.empty((DP_STAGES, m)), np.empty(m), np.empty(m), np.zeros((DP_DENSE_ROWS, m)))
+
+
+@njit(cache=True)
+def dense_value(rc, theta, out):
+    """The continuous extension at theta in [0, 1] (nested form of Hairer's CONTD5)."""
+    t1 = 1.0 - theta
+    for i in range(out.size):
+        out[i] = rc[0, i] + theta * (
+            rc[1, i] + t1 * (rc[2, i] + theta * (rc[3, i] + t1 * rc[4, i]))
+        )
+
+
+@njit(cache=True)
+def linear_dense(rc, y, span):
+    """Dense-output rows of the motion q(t) = q0 + p (t - t_a), p fixed over ``span``."""
+    m = y.size
+    for r in range(rc.shape[0]):
+        for i in range(m):
+            rc[r, i] = 0.0
+    for i in range(m):
+        rc[0, i] = y[i]
+    for i in range(m // 2):
+        rc[1, 2 * i] = y[2 * i + 1] * span
+
+
+@njit(cache=True)
+def attempt_step(mdl, phase, modes, t, h, y, stepper, first_stage, rtol, atol):
+    """One Dormand-Prince 5(4) step of size h from (t, y) in the assembled phase.
+
+    Stages ``first_stage``..6 are evaluated (stage 0 is carried over when FSAL applies);
+    the last stage is f(t + h, y_new). Returns the scaled error norm (Hairer's err)."""
+    ks, y_stage, y_new = stepper.ks, stepper.y_stage, stepper.y_new
+    m = y.size
+    eta = mdl.eta
+    cos_t = 0.0
+    for st in range(first_stage, DP_STAGES):
+        c_st = DP_C[st]
+        for i in range(m):
+            acc = 0.0
+            for prior in range(st):
+                acc += DP_A[st, prior] * ks[prior, i]
+            y_stage[i] = y[i] + h * acc
+        # one cosine per stage time (stages 6 and 7 share t + h)
+        if eta != 0.0 and st != 6:
+            cos_t = math.cos(eta * (t + c_st * h))
+        phase_field(mdl, phase, modes, cos_t, y_stage, ks, st)
+    # the last stage was evaluated at y_new (the B row of DP5 is its A row)
+    for i in range(m):
+        y_new[i] = y_stage[i]
+    err = 0.0
+    for i in range(m):
+        e = h * (
+            E1 * ks[0, i]
+            + E3 * ks[2, i]
+            + E4 * ks[3, i]
+            + E5 * ks[4, i]
+            + E6 * ks[5, i]
+            + E7 * ks[6, i]
+        )
+        scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+        err += (e / scale) ** 2
+    return math.sqrt(err / m)
+
+
+@njit(cache=True)
+def next_step_size(err, h, facold):
+    """PI step-size control (Hairer & Wanner's DOPRI5: beta = 0.04): the next h after an
+    accepted step (err <= 1) or the retry after a rejected one."""
+    fac11 = err**0.17 if err > 0.0 else 0.0
+    if err > 1.0:
+        return h / min(5.0, fac11 / 0.9)
+    fac = fac11 / facold**0.04
+    fac = max(0.1, min(5.0, fac / 0.9))
+    return h / fac
+
+
+@njit(cache=True)
+def fill_dense(y, h, stepper):
+    """Dense-output rows (CONTD5) of the accepted step from y to stepper.y_new."""
+    ks, y_new, rc = stepper.ks, stepper.y_new, stepper.dense
+    for i in range(y.size):
+        dy = y_new[i] - y[i]
+        bspl = h * ks[0, i] - dy
+        rc[0, i] = y[i]
+        rc[1, i] = dy
+        rc[2, i] = bspl
+        rc[3, i] = dy - h * ks[6, i] - bspl
+        rc[4, i] = h * (
+            D1 * ks[0, i]
+            + D3 * ks[2, i]
+            + D4 * ks[3, i]
+            + D5 * ks[4, i]
+            + D6 * ks[5, i]
+            + D7 * ks[6, i]
+        )
