@@ -421,3 +421,34 @@ def test_law_ii_with_vanishing_lambda_is_coulomb_like():
     w = model.belt_velocity
     run = simulate(model, [0.0, w], 10 * 2 * np.pi, sample_rate=20.0)
     np.testing.assert_allclose(np.hypot(run.y[:, 0], run.y[:, 1]), w, rtol=0, atol=1e-8)
+
+
+def _model_b_with_gamma(gamma):
+    """The bundled model B (figure 11 side, D = 0.1) with mass ratio gamma = m1/m2."""
+    return model_b(1.0, 20.0, 20.0, 2.0, gamma, 1.0, 0.1, 1.0, PAPER_LAW_II)
+
+
+def test_stiff_model_b_stops_early_naming_the_parameter():
+    """gamma = m1/m2 = 1e-6: while mass 1 slips, its mode is ~1e6 times faster than the
+    motion (time scale 2 pi / omega_min = 7.7), and the explicit steps collapse to ~1e-6.
+    The run must stop with an InputError that names gamma, long before the 10^6 steps
+    (about 10 time units) a silent run would take; it stops near t = 1.6."""
+    model = _model_b_with_gamma(1e-6)
+    options = IntegratorOptions(max_steps=10**6)
+    with pytest.raises(InputError, match=r"stiff scene.*parameter gamma = 1e-06") as caught:
+        simulate(model, [0.0, 1.0, 0.0, 1.0], 200.0, options=options, log_events=False)
+    assert "closer to 1" in str(caught.value) and "stiff_ratio" in str(caught.value)
+    # the guard compares with the motion's time scale: off, the same run goes on until
+    # max_steps ends it
+    with pytest.raises(SimulationError, match="max_steps"):
+        simulate(
+            model, [0.0, 1.0, 0.0, 1.0], 200.0, log_events=False,
+            options=IntegratorOptions(max_steps=10**6, stiff_ratio=math.inf),
+        )  # fmt: skip
+
+
+def test_moderate_mass_ratio_is_not_called_stiff():
+    """gamma = 1e-3 costs ~800 steps per unit time but no step run falls below
+    7.7 / 1e5: it runs to the end."""
+    run = simulate(_model_b_with_gamma(1e-3), [0.0, 1.0, 0.0, 1.0], 50.0, log_events=False)
+    assert run.final_t == 50.0 and run.n_events > 0

@@ -41,6 +41,7 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError, SimulationError
+from chaosmeas.sim.compiled import announce_compilation
 from chaosmeas.sim.dynamics import (
     KernelModel,
     contact_reactions,
@@ -80,6 +81,7 @@ from chaosmeas.sim.observe import (
     C_SAMPLES,
     C_SECTION_NEXT,
     C_SECTIONS,
+    C_SMALL_STEPS,
     C_STEPS,
     C_WINDOW_EVENTS,
     N_COUNTERS,
@@ -106,6 +108,7 @@ ERR_MAX_STEPS = -3
 ERR_NONFINITE = -4
 ERR_BREAKAWAY = -5
 ERR_MAX_EVENTS = -6
+ERR_STIFF = -7
 
 # slots of RunState.clock
 CLOCK_T = 0  # model time
@@ -338,6 +341,13 @@ def integrate(mdl, tol, run, rec, log, stop):
             clock[CLOCK_H] = h_next
             counters[C_REJECTED] += 1
             continue
+        # stiffness guard: steps collapsed against the motion's time scale, in a row
+        if h < tol.stiff_h:
+            counters[C_SMALL_STEPS] += 1
+            if counters[C_SMALL_STEPS] >= tol.stiff_steps:
+                return ERR_STIFF
+        else:
+            counters[C_SMALL_STEPS] = 0
         fill_dense(y, h, stepper)
 
         # ---- events: slip contacts exactly on their polynomial, stuck ones sampled
@@ -407,6 +417,82 @@ _MESSAGES = {
     ERR_BREAKAWAY: "closed-form stick phase: breakaway search did not converge near t = {t:.9g}",
     ERR_MAX_EVENTS: "more than max_events transitions before t = {t:.9g}",
 }
+
+
+def slowest_period(model: StickSlipModel) -> float:
+    """The time scale of the motion that the stiffness guard compares the steps with: the
+    slowest period 2 pi / omega_min of the undamped structure M q'' + K q = 0, or the
+    forcing period 2 pi / eta if that is shorter (inf for a structure without springs)."""
+    omega2 = np.linalg.eigvals(np.linalg.solve(model.mass, model.stiffness)).real
+    positive = omega2[omega2 > 0.0]
+    period = 2.0 * math.pi / math.sqrt(positive.min()) if positive.size else math.inf
+    if model.forced:
+        period = min(period, 2.0 * math.pi / model.eta)
+    return period
+
+
+def _fastest_rate(model: StickSlipModel, y: np.ndarray, modes: np.ndarray) -> float:
+    """Spectral radius of the vector field's Jacobian in the phase ``modes`` at y."""
+    from chaosmeas.sim.variational import jacobian
+
+    return float(np.abs(np.linalg.eigvals(jacobian(model, y, modes))).max())
+
+
+def stiffening_parameter(model: StickSlipModel, y, modes) -> tuple[str, float, float] | None:
+    """The parameter that makes the phase ``modes`` at y stiff: (name, value, exponent).
+
+    Among the parameters on which the fastest rate |lambda|max of the phase depends
+    (|lambda|max ~ value^exponent with |exponent| >= 1/2, from a 25 % change), the one
+    farthest from order one, since the paper models are non-dimensional; None if the
+    model cannot be rebuilt with a changed parameter or nothing qualifies."""
+    from chaosmeas.sim.models.paper import replace_parameter
+
+    y = np.asarray(y, dtype=np.float64)
+    modes = np.asarray(modes, dtype=np.int64)
+    rate = _fastest_rate(model, y, modes)
+    friction = {
+        key: getattr(model.friction, attr)
+        for key, attr in (("mu0", "mu0"), ("mu", "mu"), ("mu1", "mu1"), ("lambda", "lam"))
+        if hasattr(model.friction, attr)
+    }
+    best = None
+    for name, value in {**model.parameters, **friction}.items():
+        if value is None or not (value > 0.0) or not math.isfinite(value):
+            continue
+        try:
+            changed = replace_parameter(model, name, 1.25 * value)
+        except InputError:
+            return None
+        exponent = math.log(_fastest_rate(changed, y, modes) / rate) / math.log(1.25)
+        if abs(exponent) < 0.5:
+            continue
+        if best is None or abs(math.log10(value)) > abs(math.log10(best[1])):
+            best = (name, float(value), exponent)
+    return best
+
+
+def _stiff_message(model: StickSlipModel, options: IntegratorOptions, run: RunState) -> str:
+    t, h = float(run.clock[CLOCK_T]), float(run.clock[CLOCK_H])
+    period = slowest_period(model)
+    rate = _fastest_rate(model, run.y, run.modes)
+    where = (
+        f"stiff scene: near t = {t:.6g} the explicit Runge-Kutta steps collapsed to "
+        f"h = {h:.2g} for {options.stiff_steps} steps in a row, against the motion's time "
+        f"scale {period:.3g} (its fastest rate is {rate * period / (2.0 * math.pi):.2g} "
+        "times faster)"
+    )
+    culprit = stiffening_parameter(model, run.y, run.modes)
+    if culprit is None:
+        return (
+            f"{where}; make the mass, stiffness and damping ratios less extreme, or raise "
+            f"IntegratorOptions.stiff_ratio (now {options.stiff_ratio:g}) to let it run slowly"
+        )
+    name, value, exponent = culprit
+    return (
+        f"{where}: parameter {name} = {value:g} makes it stiff (the fastest rate grows like "
+        f"{name}^{exponent:.2g}); choose {name} closer to 1, or raise "
+        f"IntegratorOptions.stiff_ratio (now {options.stiff_ratio:g}) to let it run slowly"
+    )
 
 
 def _grown_recorder(rec: Recorder, counters: np.ndarray, k: int) -> Recorder:
@@ -491,7 +577,7 @@ def simulate(
     h_max = options.h_max
     if model.forced:
         h_max = min(h_max, 2.0 * math.pi / model.eta / 8.0)
-    tol: Tolerances = kernel_tolerances(options, h_max)
+    tol: Tolerances = kernel_tolerances(options, h_max, slowest_period(model))
     rate = float(sample_rate) if sample_rate is not None else 0.0
     n_state = model.n_state
     n_samples = math.floor((t_end - t0) * rate * (1 + 1e-12)) + 2 if rate > 0 else 1
@@ -522,6 +608,7 @@ def simulate(
     )
     counters = np.zeros(N_COUNTERS, dtype=np.int64)
     counters[C_SECTION_NEXT] = m_start
+    announce_compilation(integrate, decide_initial_modes)
     modes = np.zeros(k, dtype=np.int64)
     decide_initial_modes(mdl, t0, y, modes)
     initial_modes = modes.copy()
@@ -548,6 +635,8 @@ def simulate(
             rec = _grown_recorder(rec, counters, k)
             log = _grown_log(log, counters, k)
             continue
+        if code == ERR_STIFF:
+            raise InputError(_stiff_message(model, options, run))
         raise SimulationError(
             _MESSAGES[code].format(t=run.clock[CLOCK_T], rate=options.max_events_per_time)
         )
@@ -593,4 +682,6 @@ __all__ = [
     "contact_slip_velocity",
     "kernel_model",
     "simulate",
+    "slowest_period",
+    "stiffening_parameter",
 ]

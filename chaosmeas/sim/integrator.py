@@ -61,7 +61,10 @@ class IntegratorOptions:
 
     ``h_max`` is further limited to 1/8 of the forcing period for forced models.
     ``max_events_per_time`` caps transitions per unit of model time (chattering/Zeno
-    guard); ``max_events`` optionally caps them in total.
+    guard); ``max_events`` optionally caps them in total. ``stiff_ratio``: a run whose
+    steps collapse below (slowest period of the model) / stiff_ratio for
+    ``stiff_steps`` accepted steps in a row is stopped as stiff (``math.inf`` switches
+    the guard off).
     """
 
     rtol: float = 1e-10
@@ -71,14 +74,17 @@ class IntegratorOptions:
     max_events_per_time: float = 1e4
     max_steps: int = 10**9
     max_events: int | None = None
+    stiff_ratio: float = 1e5
+    stiff_steps: int = 1000
 
     def __post_init__(self) -> None:
-        for key in ("rtol", "atol", "event_tol", "h_max", "max_events_per_time"):
+        for key in ("rtol", "atol", "event_tol", "h_max", "max_events_per_time", "stiff_ratio"):
             value = getattr(self, key)
             if not (value > 0):
                 raise InputError(f"integrator option {key} = {value!r}: must be > 0")
-        if self.max_steps < 1:
-            raise InputError("integrator option max_steps must be >= 1")
+        for key in ("max_steps", "stiff_steps"):
+            if getattr(self, key) < 1:
+                raise InputError(f"integrator option {key} must be >= 1")
 
 
 class Tolerances(NamedTuple):
@@ -91,10 +97,16 @@ class Tolerances(NamedTuple):
     max_events_per_time: float
     max_steps: np.int64
     max_events: np.int64  # -1: no cap
+    stiff_h: float  # a step below this counts towards the stiffness guard (0: never)
+    stiff_steps: np.int64  # that many in a row: stiff
 
 
-def kernel_tolerances(options: IntegratorOptions, h_max: float) -> Tolerances:
-    """The kernel's view of ``options`` with the model's step limit ``h_max``."""
+def kernel_tolerances(
+    options: IntegratorOptions, h_max: float, slowest_period: float = math.inf
+) -> Tolerances:
+    """The kernel's view of ``options`` with the model's step limit ``h_max`` and the
+    slowest period of its motion (the time scale the stiffness guard compares with)."""
+    stiff_h = slowest_period / options.stiff_ratio
     return Tolerances(
         float(options.rtol),
         float(options.atol),
@@ -103,6 +115,8 @@ def kernel_tolerances(options: IntegratorOptions, h_max: float) -> Tolerances:
         float(options.max_events_per_time),
         np.int64(options.max_steps),
         np.int64(-1 if options.max_events is None else options.max_events),
+        float(stiff_h) if math.isfinite(stiff_h) else 0.0,
+        np.int64(options.stiff_steps),
     )
 
 

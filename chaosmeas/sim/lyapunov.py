@@ -32,8 +32,9 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError
+from chaosmeas.sim.compiled import announce_compilation
 from chaosmeas.sim.dynamics import kernel_model
-from chaosmeas.sim.engine import IntegratorOptions, simulate
+from chaosmeas.sim.engine import IntegratorOptions, integrate, simulate
 from chaosmeas.sim.models.paper import StickSlipModel
 from chaosmeas.sim.variational import (
     flow,
@@ -429,6 +430,7 @@ def lyapunov_spectrum(
         raise InputError(f"n_blocks = {n_blocks}: need at least 2 blocks for an uncertainty")
     if not tangent_step > 0:
         raise InputError(f"tangent step {tangent_step!r} must be > 0")
+    announce_compilation(integrate, _benettin)
     period = _period(model)
     transient = transient_periods * period
     options = options or IntegratorOptions()

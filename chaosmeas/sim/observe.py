@@ -39,7 +39,8 @@ C_SECTIONS = 5
 C_SECTION_NEXT = 6
 C_LOGGED = 7
 C_WINDOW_EVENTS = 8
-N_COUNTERS = 9
+C_SMALL_STEPS = 9  # accepted steps in a row below the stiffness guard's limit
+N_COUNTERS = 10
 
 
 class Recorder(NamedTuple):
