@@ -485,13 +485,13 @@ def _stiff_message(model: StickSlipModel, options: IntegratorOptions, run: RunSt
     if culprit is None:
         return (
             f"{where}; make the mass, stiffness and damping ratios less extreme, or raise "
-            f"IntegratorOptions.stiff_ratio (now {options.stiff_ratio:g}) to let it run slowly"
+            f"the integrator option stiff_ratio (now {options.stiff_ratio:g}) to let it run slowly"
         )
     name, value, exponent = culprit
     return (
         f"{where}: parameter {name} = {value:g} makes it stiff (the fastest rate grows like "
         f"{name}^{exponent:.2g}); choose {name} closer to 1, or raise "
-        f"IntegratorOptions.stiff_ratio (now {options.stiff_ratio:g}) to let it run slowly"
+        f"the integrator option stiff_ratio (now {options.stiff_ratio:g}) to let it run slowly"
     )
 
 
