@@ -1,0 +1,80 @@
+"""A user's first run (issue 16): python benchmarks/bench_first_run.py
+
+Times, each in a fresh process of this checkout with an empty numba cache
+(NUMBA_CACHE_DIR = a new temporary directory), and then again with the cache it filled:
+
+1. ``chaosmeas simulate model_a --duration 200`` (target: first run within 8 s);
+2. ``chaosmeas lyapunov model_a`` (target: first run within 10 s).
+
+Wall and CPU seconds (of the child process) are printed with the load average, and the
+first line of stderr (the first-run notice); written to benchmarks/results/bench_first_run.txt.
+The machine is shared: CPU time is the measure.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMANDS = (
+    ("simulate model_a --duration 200", ["simulate", "model_a", "--duration", "200"], 8.0),
+    ("lyapunov model_a", ["lyapunov", "model_a"], 10.0),
+)
+
+
+def run(args: list[str], cache: str, out_dir: str) -> tuple[float, float, str]:
+    """(wall s, child CPU s, first stderr line) of ``python -m chaosmeas args``."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
+    before = os.times()
+    wall = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, "-m", "chaosmeas", *args],
+        cwd=out_dir,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    wall = time.perf_counter() - wall
+    after = os.times()
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(args)} failed ({done.returncode}):\n{done.stderr}")
+    cpu = (after.children_user + after.children_system) - (
+        before.children_user + before.children_system
+    )
+    first = done.stderr.strip().splitlines()[0] if done.stderr.strip() else "(nothing)"
+    return wall, cpu, first
+
+
+def main() -> int:
+    lines = []
+
+    def say(text: str = "") -> None:
+        print(text, flush=True)
+        lines.append(text)
+
+    say(f"bench_first_run  python {sys.version.split()[0]}  cores {os.cpu_count()}")
+    say(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    for label, args, target in COMMANDS:
+        with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
+            wall, cpu, notice = run(args, cache, out)
+            say(
+                f"{label:34s} empty cache : wall {wall:6.1f} s  cpu {cpu:6.1f} s  "
+                f"(target <= {target:g} s)"
+            )
+            say(f"{'':34s} stderr      : {notice}")
+            wall, cpu, notice = run(args, cache, out)
+            say(f"{label:34s} cached      : wall {wall:6.1f} s  cpu {cpu:6.1f} s")
+            say(f"{'':34s} stderr      : {notice}")
+    say(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    result = ROOT / "benchmarks" / "results" / "bench_first_run.txt"
+    result.write_text("\n".join(lines) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
