@@ -513,6 +513,115 @@ def _grown_log(log: EventBuffer, counters: np.ndarray, k: int) -> EventBuffer:
     return log
 
 
+def _recorder(
+    model: StickSlipModel,
+    t0: float,
+    t_end: float,
+    sample_rate: float | None,
+    section_phase: float | None,
+    transient: float,
+    event_section_contact: int | None,
+) -> tuple[Recorder, int]:
+    """The :class:`Recorder` of a run and the index of its first stroboscopic point."""
+    k = model.n_contacts
+    section_kind = SECTION_NONE
+    phi = 0.0
+    m_start = 0
+    contact = -1
+    if section_phase is not None:
+        if not model.forced:
+            raise InputError(
+                "a stroboscopic section needs a forced model (an [excitation] table); "
+                "autonomous models use the event section"
+            )
+        section_kind = SECTION_STROBOSCOPIC
+        phi = float(section_phase)
+        t_first = t0 + transient * 2.0 * math.pi / model.eta
+        m_start = math.ceil((model.eta * t_first - phi) / (2.0 * math.pi) - 1e-9)
+    elif event_section_contact is not None or not model.forced:
+        contact = k - 1 if event_section_contact is None else int(event_section_contact)
+        if not 0 <= contact < k:
+            raise InputError(f"event section contact {contact} must be in 0..{k - 1}")
+        section_kind = SECTION_EVENT
+    rate = float(sample_rate) if sample_rate is not None else 0.0
+    n_state = model.n_state
+    n_samples = math.floor((t_end - t0) * rate * (1 + 1e-12)) + 2 if rate > 0 else 1
+    if section_kind == SECTION_STROBOSCOPIC and math.isfinite(t_end):
+        n_sec = max(int((t_end - t0) * model.eta / (2 * math.pi)) - int(transient) + 2, 1)
+    else:
+        n_sec = 256
+    rec = Recorder(
+        t0=t0,
+        rate=rate,
+        section_kind=np.int64(section_kind),
+        phi=phi,
+        eta=float(model.eta) if model.forced else 1.0,
+        section_contact=np.int64(contact),
+        samples_t=np.zeros(n_samples),
+        samples_y=np.zeros((n_samples, n_state)),
+        sections_t=np.zeros(n_sec),
+        sections_y=np.zeros((n_sec, n_state)),
+    )
+    return rec, m_start
+
+
+def _event_buffer(n_state: int, log_events: bool) -> EventBuffer:
+    n_ev = 1024 if log_events else 0
+    return EventBuffer(
+        enabled=np.int64(1 if log_events else 0),
+        t=np.zeros(n_ev),
+        contact=np.zeros(n_ev, dtype=np.int64),
+        mode_from=np.zeros(n_ev, dtype=np.int64),
+        mode_to=np.zeros(n_ev, dtype=np.int64),
+        y=np.zeros((n_ev, n_state)),
+    )
+
+
+def _trajectory(
+    model: StickSlipModel,
+    run: RunState,
+    rec: Recorder,
+    log: EventBuffer,
+    initial_modes: np.ndarray,
+    transient: float,
+    status: Status,
+) -> Trajectory:
+    """The :class:`Trajectory` of a finished run (buffers cut to what was recorded)."""
+    counters = run.counters
+    n_s = counters[C_SAMPLES]
+    n_sec_found = counters[C_SECTIONS]
+    section_kind = int(rec.section_kind)
+    first = int(transient) if section_kind == SECTION_EVENT else 0
+    n_log = counters[C_LOGGED]
+    events = EventLog(
+        t=log.t[:n_log].copy(),
+        contact=log.contact[:n_log].copy(),
+        mode_from=log.mode_from[:n_log].copy(),
+        mode_to=log.mode_to[:n_log].copy(),
+        y=log.y[:n_log].copy(),
+    )
+    kind = {SECTION_NONE: "none", SECTION_STROBOSCOPIC: "stroboscopic", SECTION_EVENT: "event"}
+    contact = int(rec.section_contact)
+    return Trajectory(
+        t=rec.samples_t[:n_s].copy(),
+        y=rec.samples_y[:n_s].copy(),
+        state_names=model.state_names,
+        section_t=rec.sections_t[first:n_sec_found].copy(),
+        section_y=rec.sections_y[first:n_sec_found].copy(),
+        section_kind=kind[section_kind],
+        section_contact=None if contact < 0 else contact,
+        events=events,
+        initial_modes=initial_modes,
+        final_t=float(run.clock[CLOCK_T]),
+        final_y=run.y.copy(),
+        final_modes=run.modes.copy(),
+        n_steps=int(counters[C_STEPS]),
+        n_rejected=int(counters[C_REJECTED]),
+        n_events=int(counters[C_EVENTS]),
+        status=status,
+    )
+
+
 def simulate(
     model: StickSlipModel,
     y0,
@@ -553,59 +662,15 @@ def simulate(
     if transient < 0:
         raise InputError(f"transient {transient!r} must be >= 0")
     k = model.n_contacts
-    section_kind = SECTION_NONE
-    phi = 0.0
-    m_start = 0
-    contact = -1
-    if section_phase is not None:
-        if not model.forced:
-            raise InputError(
-                "a stroboscopic section needs a forced model (an [excitation] table); "
-                "autonomous models use the event section"
-            )
-        section_kind = SECTION_STROBOSCOPIC
-        phi = float(section_phase)
-        t_first = t0 + transient * 2.0 * math.pi / model.eta
-        m_start = math.ceil((model.eta * t_first - phi) / (2.0 * math.pi) - 1e-9)
-    elif event_section_contact is not None or not model.forced:
-        contact = k - 1 if event_section_contact is None else int(event_section_contact)
-        if not 0 <= contact < k:
-            raise InputError(f"event section contact {contact} must be in 0..{k - 1}")
-        section_kind = SECTION_EVENT
-
+    rec, m_start = _recorder(
+        model, t0, t_end, sample_rate, section_phase, transient, event_section_contact
+    )
+    log = _event_buffer(model.n_state, log_events)
     mdl: KernelModel = kernel_model(model)
     h_max = options.h_max
     if model.forced:
         h_max = min(h_max, 2.0 * math.pi / model.eta / 8.0)
     tol: Tolerances = kernel_tolerances(options, h_max, slowest_period(model))
-    rate = float(sample_rate) if sample_rate is not None else 0.0
-    n_state = model.n_state
-    n_samples = math.floor((t_end - t0) * rate * (1 + 1e-12)) + 2 if rate > 0 else 1
-    if section_kind == SECTION_STROBOSCOPIC and math.isfinite(t_end):
-        n_sec = max(int((t_end - t0) * model.eta / (2 * math.pi)) - int(transient) + 2, 1)
-    else:
-        n_sec = 256
-    rec = Recorder(
-        t0=t0,
-        rate=rate,
-        section_kind=np.int64(section_kind),
-        phi=phi,
-        eta=float(model.eta) if model.forced else 1.0,
-        section_contact=np.int64(contact),
-        samples_t=np.zeros(n_samples),
-        samples_y=np.zeros((n_samples, n_state)),
-        sections_t=np.zeros(n_sec),
-        sections_y=np.zeros((n_sec, n_state)),
-    )
-    n_ev = 1024 if log_events else 0
-    log = EventBuffer(
-        enabled=np.int64(1 if log_events else 0),
-        t=np.zeros(n_ev),
-        contact=np.zeros(n_ev, dtype=np.int64),
-        mode_from=np.zeros(n_ev, dtype=np.int64),
-        mode_to=np.zeros(n_ev, dtype=np.int64),
-        y=np.zeros((n_ev, n_state)),
-    )
     counters = np.zeros(N_COUNTERS, dtype=np.int64)
     counters[C_SECTION_NEXT] = m_start
     announce_compilation(integrate, decide_initial_modes)
@@ -642,36 +707,8 @@ def simulate(
         )
     if progress is not None:
         progress(float(run.clock[CLOCK_T]))
-    n_s = counters[C_SAMPLES]
-    n_sec_found = counters[C_SECTIONS]
-    first = int(transient) if section_kind == SECTION_EVENT else 0
-    n_log = counters[C_LOGGED]
-    events = EventLog(
-        t=log.t[:n_log].copy(),
-        contact=log.contact[:n_log].copy(),
-        mode_from=log.mode_from[:n_log].copy(),
-        mode_to=log.mode_to[:n_log].copy(),
-        y=log.y[:n_log].copy(),
-    )
-    kind = {SECTION_NONE: "none", SECTION_STROBOSCOPIC: "stroboscopic", SECTION_EVENT: "event"}
-    return Trajectory(
-        t=rec.samples_t[:n_s].copy(),
-        y=rec.samples_y[:n_s].copy(),
-        state_names=model.state_names,
-        section_t=rec.sections_t[first:n_sec_found].copy(),
-        section_y=rec.sections_y[first:n_sec_found].copy(),
-        section_kind=kind[section_kind],
-        section_contact=None if contact < 0 else contact,
-        events=events,
-        initial_modes=initial_modes,
-        final_t=float(run.clock[CLOCK_T]),
-        final_y=y.copy(),
-        final_modes=modes.copy(),
-        n_steps=int(counters[C_STEPS]),
-        n_rejected=int(counters[C_REJECTED]),
-        n_events=int(counters[C_EVENTS]),
-        status=Status.REACHED_END if code == DONE else Status.SECTION_TARGET,
-    )
+    status = Status.REACHED_END if code == DONE else Status.SECTION_TARGET
+    return _trajectory(model, run, rec, log, initial_modes, transient, status)
 
 
 __all__ = [
