@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -267,15 +268,45 @@ def _set_flow_column(mdl, t, y, modes, q, work, reference_norm):
     return norm
 
 
+class Track(NamedTuple):
+    """The engine's trajectory as the tangent integration reads it: the event log
+    (time, contact, mode after, state on the switching surface) and the samples."""
+
+    ev_t: np.ndarray
+    ev_c: np.ndarray
+    ev_to: np.ndarray
+    ev_y: np.ndarray
+    s_t: np.ndarray
+    s_y: np.ndarray
+
+
 @njit(cache=True)
-def _benettin(
-    mdl, t0, y0, modes0, ev_t, ev_c, ev_from, ev_to, ev_y, s_t, s_y, h_max, autonomous,
-    sums_out, k_out,
-):  # fmt: skip
-    """Benettin QR along the engine's trajectory; returns the final column count.
+def _apply_saltation(sal, q, k, tmp):
+    """q[:, :k] <- S q[:, :k]; returns max(1, max |S_rc|) (the scale of S)."""
+    m = q.shape[0]
+    size = 1.0
+    for r in range(m):
+        for c in range(m):
+            size = max(size, abs(sal[r, c]))
+    for c in range(k):
+        for r in range(m):
+            acc = 0.0
+            for l in range(m):
+                acc += sal[r, l] * q[l, c]
+            tmp[r, c] = acc
+    for c in range(k):
+        for r in range(m):
+            q[r, c] = tmp[r, c]
+    return size
+
+
+@njit(cache=True)
+def _benettin(mdl, t0, y0, modes0, track, h_max, autonomous, sums_out, k_out):
+    """Benettin QR along the engine's trajectory ``track``; returns the final column count.
 
     sums_out[i] <- accumulated log R sums after sample i (QR at every sample and event).
     """
+    ev_t, ev_c, ev_to, ev_y, s_t, s_y = track
     m = y0.size
     n = m // 2
     k_c = modes0.size
@@ -358,19 +389,7 @@ def _benettin(
             for i in range(m):
                 y[i] = y_plus[i]
             if code >= 0:
-                size = 1.0
-                for r in range(m):
-                    for c in range(m):
-                        size = max(size, abs(sal[r, c]))
-                for c in range(k):
-                    for r in range(m):
-                        acc = 0.0
-                        for l in range(m):
-                            acc += sal[r, l] * q[l, c]
-                        tmp[r, c] = acc
-                for c in range(k):
-                    for r in range(m):
-                        q[r, c] = tmp[r, c]
+                size = _apply_saltation(sal, q, k, tmp)
                 if autonomous:
                     flow_norm_new = _set_flow_column(mdl, t_next, y, modes, q, work, flow_norm)
                 tol = COLLAPSE_TOL * size if sticks else 1e-300
@@ -453,11 +472,12 @@ def lyapunov_spectrum(
     sums = np.zeros((s_t.size, model.n_state))
     k_out = np.zeros(s_t.size, dtype=np.int64)
     autonomous = not model.forced
+    track = Track(
+        ev.t, ev.contact, ev.mode_to, np.ascontiguousarray(ev.y), s_t, np.ascontiguousarray(s_y)
+    )
     _benettin(
         kernel_model(model), t_start, np.ascontiguousarray(y, dtype=np.float64),
-        run.initial_modes.astype(np.int64), ev.t, ev.contact, ev.mode_from, ev.mode_to,
-        np.ascontiguousarray(ev.y), s_t, np.ascontiguousarray(s_y), float(tangent_step),
-        autonomous, sums, k_out,
+        run.initial_modes.astype(np.int64), track, float(tangent_step), autonomous, sums, k_out,
     )  # fmt: skip
     elapsed = s_t - t_start
     total = elapsed[-1]
