@@ -44,6 +44,58 @@ def test_an_empty_cache_is_seen_and_a_filled_one_is_not(tmp_path, monkeypatch):
     assert not compiled.needs_compilation(again.probe)
 
 
+CALLEE = """
+from numba import njit
+
+
+@njit(cache=True)
+def offset():
+    return {value}
+"""
+
+CALLER = """
+from numba import njit
+
+from {callee} import offset
+
+
+@njit(cache=True)
+def kernel(x):
+    return x + offset()
+"""
+
+
+def test_a_changed_callee_module_is_not_run_from_a_stale_cache(tmp_path, monkeypatch):
+    """numba stamps a kernel's cache with its own file only: after the callee's module
+    changes, a new process would load the old compiled callee. refresh_if_sources_changed
+    drops the kernel's cache then, so the kernel sees the new callee."""
+    import sys
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    callee, caller = "stale_probe_callee", "stale_probe_caller"
+    (tmp_path / f"{caller}.py").write_text(CALLER.format(callee=callee))
+
+    def fresh_kernel(value):
+        (tmp_path / f"{callee}.py").write_text(CALLEE.format(value=value))
+        for name in (callee, caller):
+            sys.modules.pop(name, None)
+        module = _import_probe(tmp_path, caller)
+        return module.kernel, sys.modules[callee]
+
+    kernel, callee_module = fresh_kernel(1.0)
+    if getattr(kernel, "_cache", None) is None:
+        pytest.skip("numba keeps no on-disk cache here")
+    assert not compiled.refresh_if_sources_changed(kernel, callee_module)  # nothing cached
+    assert kernel(1.0) == 2.0
+    kernel, callee_module = fresh_kernel(1.0)
+    assert not compiled.refresh_if_sources_changed(kernel, callee_module)  # unchanged
+    assert kernel(1.0) == 2.0
+    kernel, callee_module = fresh_kernel(5.0)
+    assert compiled.refresh_if_sources_changed(kernel, callee_module)
+    assert kernel(1.0) == 6.0
+
+
 def test_the_notice_is_printed_once_and_only_for_an_empty_cache(monkeypatch):
     monkeypatch.setattr(compiled, "_announced", False)
     stream = io.StringIO()

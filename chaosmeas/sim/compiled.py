@@ -9,11 +9,20 @@ Whether a kernel is cached is read from its numba cache index (numba's per-funct
 ``.nbi`` file, valid for the current source stamp and numba version); the check needs no
 compilation. Where numba keeps no cache for a kernel (``NUMBA_DISABLE_JIT``, caching off)
 nothing is announced.
+
+numba's source stamp covers only the file that defines a kernel, while the engine's
+kernel compiles in functions of several modules (dynamics, integrator, events, observe,
+friction): :func:`refresh_if_sources_changed` keeps a fingerprint of those files beside
+the kernel's cache and drops the cache when one of them changed, so an edited callee is
+never run from a stale compiled copy.
 """
 
 from __future__ import annotations
 
+import hashlib
 import sys
+from pathlib import Path
+from types import ModuleType
 from typing import TextIO
 
 _announced = False
@@ -36,6 +45,36 @@ def needs_compilation(kernel) -> bool:
         return False
 
 
+def _fingerprint(modules: tuple[ModuleType, ...]) -> str:
+    digest = hashlib.sha256()
+    for module in modules:
+        digest.update(Path(module.__file__).read_bytes())
+    return digest.hexdigest()
+
+
+def refresh_if_sources_changed(kernel, *modules: ModuleType) -> bool:
+    """Drop ``kernel``'s on-disk cache if the sources of ``modules`` (the modules it
+    compiles in) changed since it was cached; returns True when it did."""
+    cache = getattr(kernel, "_cache", None)
+    cache_file = getattr(cache, "_cache_file", None)
+    if cache_file is None:
+        return False
+    try:
+        stamp = Path(str(cache_file._index_path) + ".sources")
+        current = _fingerprint(modules)
+        recorded = stamp.read_text() if stamp.exists() else None
+        if recorded == current:
+            return False
+        dropped = recorded is not None or len(cache_file._load_index()) > 0
+        if dropped:
+            cache.flush()  # an empty index: numba compiles afresh on the next call
+        stamp.parent.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(current)
+        return dropped
+    except OSError:  # a read-only or vanished cache: numba copes on its own
+        return False
+
+
 def announce_compilation(*kernels, stream: TextIO | None = None) -> bool:
     """Print once per process to stderr that kernels are being compiled and cached, if
     any of ``kernels`` needs compilation. Returns True when it printed."""
@@ -54,4 +93,4 @@ def announce_compilation(*kernels, stream: TextIO | None = None) -> bool:
     return True
 
 
-__all__ = ["announce_compilation", "needs_compilation"]
+__all__ = ["announce_compilation", "needs_compilation", "refresh_if_sources_changed"]

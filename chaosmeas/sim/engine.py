@@ -32,6 +32,7 @@ Time is carried as absolute t; the forcing phase eta t is computed from t, never
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
@@ -41,7 +42,8 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError, SimulationError
-from chaosmeas.sim.compiled import announce_compilation
+from chaosmeas.sim import dynamics, events, integrator, observe
+from chaosmeas.sim.compiled import announce_compilation, refresh_if_sources_changed
 from chaosmeas.sim.dynamics import (
     KernelModel,
     contact_reactions,
@@ -73,6 +75,7 @@ from chaosmeas.sim.integrator import (
     new_stepper,
     next_step_size,
 )
+from chaosmeas.sim.models import friction
 from chaosmeas.sim.models.paper import StickSlipModel
 from chaosmeas.sim.observe import (
     C_EVENTS,
@@ -450,13 +453,13 @@ def stiffening_parameter(model: StickSlipModel, y, modes) -> tuple[str, float, f
     y = np.asarray(y, dtype=np.float64)
     modes = np.asarray(modes, dtype=np.int64)
     rate = _fastest_rate(model, y, modes)
-    friction = {
+    friction_keys = {
         key: getattr(model.friction, attr)
         for key, attr in (("mu0", "mu0"), ("mu", "mu"), ("mu1", "mu1"), ("lambda", "lam"))
         if hasattr(model.friction, attr)
     }
     best = None
-    for name, value in {**model.parameters, **friction}.items():
+    for name, value in {**model.parameters, **friction_keys}.items():
         if value is None or not (value > 0.0) or not math.isfinite(value):
             continue
         try:
@@ -710,6 +713,12 @@ def simulate(
     status = Status.REACHED_END if code == DONE else Status.SECTION_TARGET
     return _trajectory(model, run, rec, log, initial_modes, transient, status)
 
+
+# numba's cache stamp covers the defining file only; the kernels compile in these modules
+refresh_if_sources_changed(
+    integrate, sys.modules[__name__], dynamics, events, integrator, observe, friction
+)
+refresh_if_sources_changed(decide_initial_modes, dynamics, friction)
 
 __all__ = [
     "IntegratorOptions",

@@ -26,6 +26,7 @@ Poincare map, per unit time).
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -33,9 +34,11 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError
-from chaosmeas.sim.compiled import announce_compilation
+from chaosmeas.sim import dynamics, events, integrator, variational
+from chaosmeas.sim.compiled import announce_compilation, refresh_if_sources_changed
 from chaosmeas.sim.dynamics import kernel_model
 from chaosmeas.sim.engine import IntegratorOptions, integrate, simulate
+from chaosmeas.sim.models import friction
 from chaosmeas.sim.models.paper import StickSlipModel
 from chaosmeas.sim.variational import (
     flow,
@@ -414,6 +417,12 @@ def _benettin(mdl, t0, y0, modes0, track, h_max, autonomous, sums_out, k_out):
 
 # ---------------------------------------------------------------------------------------
 # Python driver
+
+
+# numba's cache stamp covers the defining file only; _benettin compiles in these modules
+refresh_if_sources_changed(
+    _benettin, sys.modules[__name__], variational, dynamics, events, integrator, friction
+)
 
 
 def _period(model: StickSlipModel) -> float:

@@ -120,6 +120,15 @@ def stick_intervals(
 
 
 @njit(cache=True)
+def _store_row(rows, n, values):
+    """rows[n] <- values, element by element: a slice assignment would compile numba's
+    broadcast checks and their error-message formatting into the kernel (about a sixth
+    of the engine's first-run compile time) for rows that always match."""
+    for i in range(values.size):
+        rows[n, i] = values[i]
+
+
+@njit(cache=True)
 def next_record_time(rec, counters):
     """Earliest time at which :func:`record_interval` has something to record (inf if
     nothing): the integrator skips the call for steps that end before it."""
@@ -151,7 +160,7 @@ def record_interval(rc, t_a, h, t_b, rec, counters, scratch):
             theta = (ts - t_a) / h if h > 0.0 else 0.0
             dense_value(rc, min(max(theta, 0.0), 1.0), scratch)
             samples_t[n] = ts
-            samples_y[n, :] = scratch
+            _store_row(samples_y, n, scratch)
             counters[C_SAMPLES] = n + 1
             counters[C_SAMPLE_NEXT] = k + 1
     if rec.section_kind == SECTION_STROBOSCOPIC:
@@ -167,7 +176,7 @@ def record_interval(rc, t_a, h, t_b, rec, counters, scratch):
             theta = (ts - t_a) / h if h > 0.0 else 0.0
             dense_value(rc, min(max(theta, 0.0), 1.0), scratch)
             sections_t[n] = ts
-            sections_y[n, :] = scratch
+            _store_row(sections_y, n, scratch)
             counters[C_SECTIONS] = n + 1
             counters[C_SECTION_NEXT] = m + 1
     return False
@@ -188,10 +197,10 @@ def log_changes(t, y_event, y, before, modes, rec, log, counters):
             log.contact[n] = j
             log.mode_from[n] = before[j]
             log.mode_to[n] = modes[j]
-            log.y[n, :] = y_event
+            _store_row(log.y, n, y_event)
             counters[C_LOGGED] = n + 1
         if rec.section_kind == SECTION_EVENT and j == rec.section_contact and before[j] == 0:
             n = counters[C_SECTIONS]
             rec.sections_t[n] = t
-            rec.sections_y[n, :] = y
+            _store_row(rec.sections_y, n, y)
             counters[C_SECTIONS] = n + 1
