@@ -107,7 +107,7 @@ def kernel_model(model: StickSlipModel) -> KernelModel:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stuck_mask(modes):
     """Bit mask of the stuck contacts (mode 0)."""
     mask = 0
@@ -279,7 +279,7 @@ def new_phase(n, k):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def update_phase(mdl, phase, modes, mask):
     """Reassemble ``phase`` if ``modes`` differ from the ones it was built for."""
     k = modes.size
@@ -295,19 +295,14 @@ def update_phase(mdl, phase, modes, mask):
 
 
 @njit(cache=True, inline="always")
-def phase_field(mdl, phase, modes, cos_t, y, out, row):
-    """out[row] <- the vector field of the assembled phase at y (forcing cos(eta t) given).
+def phase_field(g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y, out, row):
+    """out[row] <- the vector field of the assembled phase at y (forcing cos(eta t) given):
+    g = contacts, fp/fcode/v0/vs the friction law and belt of the :class:`KernelModel`,
+    lin/drive/const/slip_dir the :class:`Phase` operators.
 
-    Inlined into the stage loops: with n = 1 or 2 a call, which passes arrays and counts
-    their references, costs several times the arithmetic."""
-    g, fp, fcode, v0, vs = (
-        mdl.contacts,
-        mdl.friction_params,
-        mdl.friction_code,
-        mdl.v0,
-        (mdl.velocity_scale),
-    )
-    lin, drive, const, slip_dir = phase.lin, phase.drive, phase.const, phase.slip_dir
+    Inlined into the stage loop and given the arrays themselves, not the named tuples:
+    with n = 1 or 2 each call, and each array taken from a tuple inside the loop, counts
+    references, which costs several times the arithmetic."""
     n = g.shape[1]
     k = g.shape[0]
     m = 2 * n

@@ -186,7 +186,7 @@ class Stop(NamedTuple):
 # compiled driver
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _check_limits(tol, run, rec, log, stop, steps_this_call):
     """RUNNING, or the code with which the kernel must hand back before the next step."""
     clock, counters = run.clock, run.counters

@@ -271,7 +271,7 @@ def _slope_root(q, a, b, event_tol_theta):
     return 0.5 * (a + b)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def bernstein_lowest(q):
     """Smallest Bernstein coefficient of the quartic ``q`` on [0, 1]: a lower bound of it
     there (convex hull property), exact at theta = 0 and 1."""
@@ -370,7 +370,7 @@ def slip_event(q, armed, touch_tol, event_tol_theta):
     return 2.0, above
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def first_slip_event(mdl, rc, modes, armed, armed_next, touch_tol, event_tol_theta):
     """Earliest event of the slipping contacts within a step with dense-output rows rc:
     (theta, contact), (2.0, -1) if none. armed_next[j] <- whether contact j's event

@@ -159,13 +159,21 @@ def linear_dense(rc, y, span):
         rc[1, 2 * i] = y[2 * i + 1] * span
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def attempt_step(mdl, phase, modes, t, h, y, stepper, first_stage, rtol, atol):
     """One Dormand-Prince 5(4) step of size h from (t, y) in the assembled phase.
 
     Stages ``first_stage``..6 are evaluated (stage 0 is carried over when FSAL applies);
     the last stage is f(t + h, y_new). Returns the scaled error norm (Hairer's err)."""
     ks, y_stage, y_new = stepper.ks, stepper.y_stage, stepper.y_new
+    g, fp, fcode, v0, vs = (
+        mdl.contacts,
+        mdl.friction_params,
+        mdl.friction_code,
+        mdl.v0,
+        mdl.velocity_scale,
+    )
+    lin, drive, const, slip_dir = phase.lin, phase.drive, phase.const, phase.slip_dir
     m = y.size
     eta = mdl.eta
     cos_t = 0.0
@@ -179,7 +187,9 @@ def attempt_step(mdl, phase, modes, t, h, y, stepper, first_stage, rtol, atol):
         # one cosine per stage time (stages 6 and 7 share t + h)
         if eta != 0.0 and st != 6:
             cos_t = math.cos(eta * (t + c_st * h))
-        phase_field(mdl, phase, modes, cos_t, y_stage, ks, st)
+        phase_field(
+            g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_stage, ks, st
+        )
     # the last stage was evaluated at y_new (the B row of DP5 is its A row)
     for i in range(m):
         y_new[i] = y_stage[i]
@@ -198,7 +208,7 @@ def attempt_step(mdl, phase, modes, t, h, y, stepper, first_stage, rtol, atol):
     return math.sqrt(err / m)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def next_step_size(err, h, facold):
     """PI step-size control (Hairer & Wanner's DOPRI5: beta = 0.04): the next h after an
     accepted step (err <= 1) or the retry after a rejected one."""
@@ -210,7 +220,7 @@ def next_step_size(err, h, facold):
     return h / fac
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fill_dense(y, h, stepper):
     """Dense-output rows (CONTD5) of the accepted step from y to stepper.y_new."""
     ks, y_new, rc = stepper.ks, stepper.y_new, stepper.dense

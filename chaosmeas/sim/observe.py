@@ -128,7 +128,7 @@ def _store_row(rows, n, values):
         rows[n, i] = values[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def next_record_time(rec, counters):
     """Earliest time at which :func:`record_interval` has something to record (inf if
     nothing): the integrator skips the call for steps that end before it."""
