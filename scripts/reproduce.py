@@ -39,7 +39,7 @@ from chaosmeas.sim.models.friction import (
     PAPER_LAW_II,
     friction_coefficient,
 )
-from chaosmeas.sim.models.paper import StickSlipModel, model_a, model_b, violin_model
+from chaosmeas.sim.models.paper import StickSlipModel, violin_model
 from chaosmeas.sim.observe import stick_intervals
 from chaosmeas.sim.period import default_period_tolerance, detect_period
 from chaosmeas.sim.scene import load_scene
@@ -49,24 +49,41 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 FIGURES = ROOT / "docs" / "figures"
 PAGE = ROOT / "docs" / "reproduction.md"
+# everything from this line on is written by hand (findings beyond the paper's figures) and
+# kept when the page is regenerated
+HAND_WRITTEN = "<!-- hand-written below this line: scripts/reproduce.py keeps it -->"
+
+
+def hand_written_tail() -> str:
+    """The page's hand-written part, from :data:`HAND_WRITTEN` on ("" when it has none)."""
+    if not PAGE.exists():
+        return ""
+    text = PAGE.read_text(encoding="utf-8")
+    at = text.find(HAND_WRITTEN)
+    return "" if at < 0 else "\n" + text[at:]
+
+
 DPI = 100
 
 # the engine's default tolerances and a 100x tighter pair for the tolerance studies
 DEFAULT = IntegratorOptions(rtol=1e-10, atol=1e-12, event_tol=1e-12)
 TIGHT = IntegratorOptions(rtol=1e-12, atol=1e-14, event_tol=1e-13)
 
-MODEL_A_Y0 = (0.0, 1.0)  # x1(0) = 0, x2(0) = 1.0 m/s (section 3)
-MODEL_B_Y0 = (0.0, 1.0, 0.0, 1.0)
+# the paper's parameter sets are written once, in the bundled scenes model_a / model_b
+MODEL_A_Y0 = tuple(map(float, load_scene("model_a").y0))  # x1(0) = 0, x2(0) = 1.0 m/s (section 3)
+MODEL_B_Y0 = tuple(map(float, load_scene("model_b").y0))
 
 
 def paper_model_a(eta: float) -> StickSlipModel:
-    """Model A with the paper's defaults (v0 = 1, F_N/c = 10, u0 = 0.5, omega0 = 1)."""
-    return model_a(1.0, 10.0, 1.0, PAPER_LAW_II, u0=0.5, eta=eta)
+    """Model A with the paper's defaults (scene model_a: v0 = 1, F_N/c = 10, u0 = 0.5,
+    omega0 = 1), forced at ``eta``."""
+    return load_scene("model_a").with_overrides({"excitation.eta": eta}).build_model()
 
 
 def paper_model_b(D: float) -> StickSlipModel:
-    """Model B with the paper's defaults (kappa = 2, gamma = 2.5, delta = 1, F_N/c2 = 20)."""
-    return model_b(1.0, 20.0, 20.0, 2.0, 2.5, 1.0, D, 1.0, PAPER_LAW_II)
+    """Model B with the paper's defaults (scene model_b: kappa = 2, gamma = 2.5, delta = 1,
+    F_N/c2 = 20), damped by ``D``."""
+    return load_scene("model_b").with_overrides({"parameters.D": D}).build_model()
 
 
 class Context:
@@ -1004,7 +1021,7 @@ copy the paper's figures, so each section states in words what the paper shows, 
 get, and whether they agree. Conventions: non-dimensional time tau = omega0 t (omega2 t
 for model B), the paper's parameters (section 3) unless stated, the friction sign of
 eqs. (1)-(2) (the printed (9)/(11) have the opposite sign, with which nothing
-self-excites; see `chaosmeas/sim/models.py`). Engine tolerances rtol = 1e-10, atol =
+self-excites; see `chaosmeas/sim/models/paper.py`). Engine tolerances rtol = 1e-10, atol =
 1e-12 (default) and rtol = 1e-12, atol = 1e-14 (tight). **p** is the smallest number of
 forcing periods (model A) or event-section crossings (model B: stick -> slip of mass 2)
 after which the section point repeats to 1e-6 of the attractor's size; p <= {MAX_PERIOD}
@@ -1255,7 +1272,7 @@ def main() -> None:
         STAGES[name](ctx)
         print(f"[{name}] {time.time() - t:.0f} s", flush=True)
     if not args.only:
-        PAGE.write_text(write_page(ctx.facts), encoding="utf-8")
+        PAGE.write_text(write_page(ctx.facts) + hand_written_tail(), encoding="utf-8")
         print(f"wrote {PAGE} in {time.time() - start:.0f} s")
 
 

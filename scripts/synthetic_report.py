@@ -33,9 +33,11 @@ label's evidence (period on the section, largest Lyapunov exponent with its erro
 * Models A, B and the structures: a period <= 50 on the Poincaré section (forced model A)
   or on the event section (state at each stick -> slip; autonomous B, beam, plate), with a
   tolerance of 1e-6 of the orbit's size, after the stated transient -> **regular**.
-  Otherwise the largest Lyapunov exponent decides: > 3 standard errors above 0 ->
-  **chaotic**, else **regular** (quasi-periodic, or a periodic orbit that converges too
-  slowly to show its period). For model A the exponent comes from
+  Otherwise the largest Lyapunov exponent decides: above its uncertainty (twice the
+  standard error of 10 block estimates, at least 1/duration: the package's one convention,
+  `chaosmeas.sim.lyapunov.classify`) -> **chaotic**, else **regular** (quasi-periodic, or
+  a periodic orbit that converges too slowly to show its period). For model A the exponent
+  comes from
   `chaosmeas.sim.lyapunov.lyapunov_spectrum` (variational equations with saltation
   matrices); for the autonomous models from the divergence of two trajectories started
   1e-8 apart and renormalised every interval (Benettin et al. 1980).
@@ -85,8 +87,10 @@ x_c = {xc} m, friction law II (mu0 = 0.4, mu1 = 0.1, lambda = 1.42 s/m, alpha = 
 the paper's values for the discrete models), normal force F_N; the friction enters every
 mode through phi_i(x_c), and at stick the single constraint "contact velocity = belt speed"
 is held by the engine's Lagrange multiplier, bounded by mu0 F_N. Scenes
-`beam_c_regular` (F_N = 35 N, v0 = 1.4 cm/s, fig. 15 R) and `beam_c_chaotic` (F_N = 85 N,
-v0 = 14.3 cm/s, fig. 15 C); start: a small kick of mode 1, 20 s transient.
+`beam_c_regular` (F_N = 35 N, v0 = 1.4 cm/s, fig. 15 R) and `beam_c_fig15c_regular`
+(F_N = 85 N, v0 = 14.3 cm/s, the setting of fig. 15 C, where the paper measured chaos: this
+three-mode model stays regular there, see docs/reproduction.md); start: a small kick of
+mode 1, 20 s transient.
 
 **Plate D** (`Plate`, `plate_d`): thin steel disc, radius {a} m, thickness {ph} mm, clamped
 on a hub of radius {b} m (b/a = {ba:.2g}), free rim, nu = 0.3. Mode shapes
@@ -133,6 +137,9 @@ def confusion(rows, verdicts) -> list[str]:
         ]
         lines.append(f"| {label} | " + " | ".join(str(c) for c in counts) + " |")
     return lines
+
+
+SECTIONS_HEADING = "## The `sections` part"
 
 
 def main() -> None:
@@ -216,8 +223,13 @@ def main() -> None:
         label, d2, seconds = verdicts[r["file"]]
         d2_text = "n/a" if d2 is None else f"{d2:.2f}"
         out.append(f"| {r['file']} | {r['label']} | {label} | {d2_text} | {seconds:.1f} |")
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text("\n".join(out) + "\n", encoding="utf-8")
+    page = Path(args.out)
+    page.parent.mkdir(parents=True, exist_ok=True)
+    # the sections part (from its heading on) is measured and written separately
+    # (chaosmeas.datasets.sections); a regenerated page keeps it
+    old = page.read_text(encoding="utf-8") if page.exists() else ""
+    tail = old[old.find(SECTIONS_HEADING) :] if SECTIONS_HEADING in old else ""
+    page.write_text("\n".join(out) + "\n" + ("\n" + tail if tail else ""), encoding="utf-8")
     print(f"wrote {args.out}: {right}/{len(rows)} verdicts match the labels")
 
 
