@@ -7,11 +7,15 @@ Prints and writes benchmarks/results/bench_sim.txt:
    >= 200x);
 2. a 400-value eta sweep, 300 transient + 200 recorded periods, 2 threads vs 2 processes
    (target < 15 s after compilation); compile time reported separately.
-The machine is shared: the load average is printed with the numbers.
+The machine is shared: the load average is printed with the numbers. The chaosmeas tree
+measured is printed first (run from a checkout with PYTHONPATH=$PWD); ``--compare TREE``
+also times the engine of another checkout TREE (e.g. main) in a child process, in the same
+run, on the same 20,000 periods.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import subprocess
@@ -24,6 +28,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
+import chaosmeas
 from chaosmeas.sim.engine import IntegratorOptions, simulate
 from chaosmeas.sim.models.friction import PAPER_LAW_II, friction_force
 from chaosmeas.sim.models.paper import model_a
@@ -134,7 +139,42 @@ def load_average() -> str:
         return "n/a"
 
 
+_COMPARE = """
+import math, sys, time
+import chaosmeas
+from chaosmeas.sim.engine import IntegratorOptions, simulate
+from chaosmeas.sim.models.friction import PAPER_LAW_II
+from chaosmeas.sim.models.paper import model_a
+model = model_a(1.0, 10.0, 1.0, PAPER_LAW_II, u0=0.5, eta={eta})
+options = IntegratorOptions(rtol={rtol}, atol={atol})
+period = 2 * math.pi / {eta}
+simulate(model, [0.0, 1.0], 5 * period, options=options, section_phase=0.0)
+best = math.inf
+for _ in range({repeats}):
+    cpu = time.process_time()
+    simulate(model, [0.0, 1.0], {n} * period, options=options, log_events=False)
+    best = min(best, time.process_time() - cpu)
+print(chaosmeas.__file__, best)
+"""
+
+
+def other_tree_cpu(tree: str, n_periods: int) -> tuple[str, float]:
+    """(chaosmeas file, best CPU seconds of REPEATS runs) of the engine in checkout ``tree``."""
+    code = _COMPARE.format(eta=ETA, rtol=RTOL, atol=ATOL, repeats=REPEATS, n=n_periods)
+    tree = str(Path(tree).resolve())
+    env = dict(os.environ, PYTHONPATH=tree)
+    # run in tree: "python -c" puts the working directory first on sys.path
+    out = subprocess.run(
+        [sys.executable, "-c", code], check=True, env=env, capture_output=True, text=True,
+        cwd=tree,
+    ).stdout.split()  # fmt: skip
+    return out[-2], float(out[-1])
+
+
 def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--compare", metavar="TREE", help="also time the engine of this checkout")
+    args = parser.parse_args()
     lines = []
 
     def say(text: str = "") -> None:
@@ -142,6 +182,7 @@ def main() -> int:
         lines.append(text)
 
     say(f"bench_sim  python {sys.version.split()[0]}  cores {os.cpu_count()}")
+    say(f"chaosmeas measured: {chaosmeas.__file__}")
     say(f"load average before: {load_average()}")
     say("CPU time is the measure (the machine is shared); wall time is shown beside it")
     model = model_a(1.0, 10.0, 1.0, PAPER_LAW_II, u0=0.5, eta=ETA)
@@ -182,6 +223,13 @@ def main() -> int:
     )
     say(f"         cpu per run: {' '.join(f'{c:.2f}' for c in theirs_cpu)} s")
     say(f"ratio  : {ours / theirs:,.0f}x  (target >= 200x)")
+    if args.compare:
+        where, cpu = other_tree_cpu(args.compare, n_ours)
+        say(
+            f"other  : {where}: {n_ours} periods  best of {REPEATS}: cpu {cpu:.2f} s  -> "
+            f"{n_ours / cpu:,.0f} periods/s = {n_ours / cpu / theirs:,.0f}x solve_ivp; "
+            f"this tree / other = {ours * cpu / n_ours:.2f}"
+        )
 
     values = np.linspace(0.5, 3.0, 400)
     for backend in ("threads", "processes"):

@@ -107,7 +107,7 @@ def kernel_model(model: StickSlipModel) -> KernelModel:
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def stuck_mask(modes):
     """Bit mask of the stuck contacts (mode 0)."""
     mask = 0
@@ -117,7 +117,7 @@ def stuck_mask(modes):
     return mask
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def forces(mdl, t, y, modes, mask, f, z, lam):
     """f <- total generalised force, lam <- reaction friction of the stuck contacts."""
     kk, cc, g, hh = mdl.stiffness, mdl.damping, mdl.contacts, mdl.contacts_minv
@@ -166,7 +166,7 @@ def forces(mdl, t, y, modes, mask, f, z, lam):
                 f[l] += g[j, l] * lam[j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(mdl, t, y, modes, mask, f, z, lam, dy):
     """dy <- the vector field of mode combination ``modes`` (reactions eliminated)."""
     minv = mdl.minv
@@ -180,7 +180,7 @@ def rhs(mdl, t, y, modes, mask, f, z, lam, dy):
         dy[2 * i + 1] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def phase_operator(mdl, modes, mask, lin, drive, const, slip_dir):
     """The vector field of one mode combination, assembled once per phase.
 
@@ -263,7 +263,7 @@ class Phase(NamedTuple):
     modes: np.ndarray  # (k,) int64, 9 = not yet assembled
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def new_phase(n, k):
     """Workspace of a :class:`Phase` for n dof and k contacts (not yet assembled)."""
     return Phase(
@@ -279,22 +279,26 @@ def new_phase(n, k):
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
+def phase_stale(built_for, modes):
+    """Whether a :class:`Phase` built for the modes ``built_for`` (its ``modes``) must be
+    reassembled for ``modes``."""
+    for j in range(modes.size):
+        if built_for[j] != modes[j]:
+            return True
+    return False
+
+
+@njit(cache=True, error_model="numpy")
 def update_phase(mdl, phase, modes, mask):
-    """Reassemble ``phase`` if ``modes`` differ from the ones it was built for."""
-    k = modes.size
-    for j in range(k):
-        if phase.modes[j] != modes[j]:
-            phase_operator(mdl, modes, mask, phase.lin, phase.drive, phase.const, phase.slip_dir)
-            reaction_operator(
-                mdl, modes, mask, phase.r_lin, phase.r_drive, phase.r_const, phase.r_slip
-            )
-            for jj in range(k):
-                phase.modes[jj] = modes[jj]
-            return
+    """Reassemble ``phase`` for ``modes`` (stuck mask ``mask``)."""
+    phase_operator(mdl, modes, mask, phase.lin, phase.drive, phase.const, phase.slip_dir)
+    reaction_operator(mdl, modes, mask, phase.r_lin, phase.r_drive, phase.r_const, phase.r_slip)
+    for j in range(modes.size):
+        phase.modes[j] = modes[j]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def phase_field(g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y, out, row):
     """out[row] <- the vector field of the assembled phase at y (forcing cos(eta t) given):
     g = contacts, fp/fcode/v0/vs the friction law and belt of the :class:`KernelModel`,
@@ -325,7 +329,7 @@ def phase_field(g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t,
         out[row, 2 * i] = y[2 * i + 1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reaction_bound_gaps(mdl, phase, modes, cos_t, y, mu_work, out, row):
     """out[row, j] <- bound_j - |lambda_j| of each stuck contact j from the assembled
     reaction operator at y (slip contacts' entries are left alone)."""
@@ -358,7 +362,7 @@ def reaction_bound_gaps(mdl, phase, modes, cos_t, y, mu_work, out, row):
         out[row, j] = bound[j] - abs(reaction)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reaction_operator(mdl, modes, mask, r_lin, r_drive, r_const, r_slip):
     """The stuck contacts' reactions lambda = -A_S H f_free of one mode combination as
 
@@ -397,7 +401,7 @@ def reaction_operator(mdl, modes, mask, r_lin, r_drive, r_const, r_slip):
                         r_slip[j, jj] += ah * g[jj, c] * modes[jj] * load[jj]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def snap(mdl, y, modes, r, u):
     """Put the velocities back onto the stick constraints G_S p = w_belt (least M-norm)."""
     minv, g, sub_a, unit_col = mdl.minv, mdl.contacts, mdl.sub_a, mdl.unit_col
@@ -431,7 +435,7 @@ def snap(mdl, y, modes, r, u):
             y[2 * unit_col[j] + 1] = w_belt
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def resolve(mdl, t, y, modes, f, z, lam):
     """Release stuck contacts whose reaction exceeds the static bound (eq. 4), worst first."""
     bound = mdl.static_bound
@@ -454,7 +458,7 @@ def resolve(mdl, t, y, modes, f, z, lam):
         modes[worst] = -1 if lam[worst] > 0.0 else 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def decide_initial_modes(mdl, t, y, modes):
     """Consistent modes at the start: contacts at belt speed stick if the static bound
     (eq. 4) holds their reaction, else slip the way the reaction pushes them."""

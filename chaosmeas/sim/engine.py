@@ -52,6 +52,7 @@ from chaosmeas.sim.dynamics import (
     forces,
     kernel_model,
     new_phase,
+    phase_stale,
     resolve,
     snap,
     stuck_mask,
@@ -186,35 +187,33 @@ class Stop(NamedTuple):
 # compiled driver
 
 
-@njit(cache=True, inline="always")
-def _check_limits(tol, run, rec, log, stop, steps_this_call):
-    """RUNNING, or the code with which the kernel must hand back before the next step."""
-    clock, counters = run.clock, run.counters
-    k = run.modes.size
-    t = clock[CLOCK_T]
+@njit(cache=True, error_model="numpy", inline="always")
+def _check_limits(tol, stop, t, counts, window_events, steps_this_call):
+    """RUNNING, or the code with which the kernel must hand back before the next step.
+
+    counts: (steps, sections, events, event-log rows free, event-section rows free) and
+    window_events the transitions in the current unit window, all scalars: handing the
+    counters array to this helper at every step costs an atomic reference count pair
+    (see :func:`integrate`)."""
+    n_steps, n_sections, n_events, log_free, section_free = counts
     if t >= stop.t_end:
         return DONE
-    if stop.section_target >= 0 and counters[C_SECTIONS] >= stop.section_target:
+    if stop.section_target >= 0 and n_sections >= stop.section_target:
         return SECTION_TARGET
     if steps_this_call >= stop.step_budget:
         return YIELDED
-    if counters[C_STEPS] >= tol.max_steps:
+    if n_steps >= tol.max_steps:
         return ERR_MAX_STEPS
-    if log.enabled == 1 and counters[C_LOGGED] + k + 1 > log.t.size:
+    if log_free < 0 or section_free < 0:
         return BUFFER_FULL
-    if rec.section_kind == SECTION_EVENT and counters[C_SECTIONS] + k + 1 > rec.sections_t.size:
-        return BUFFER_FULL
-    if t - clock[CLOCK_WINDOW] >= 1.0:
-        clock[CLOCK_WINDOW] = t
-        counters[C_WINDOW_EVENTS] = 0
-    if counters[C_WINDOW_EVENTS] > tol.max_events_per_time:
+    if window_events > tol.max_events_per_time:
         return ERR_CHATTER
-    if tol.max_events >= 0 and counters[C_EVENTS] > tol.max_events:
+    if tol.max_events >= 0 and n_events > tol.max_events:
         return ERR_MAX_EVENTS
     return RUNNING
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _switch(mdl, t, y_event, contact, run, rec, log, work):
     """Apply the transition of ``contact`` at time t to (y, modes): a slip contact at belt
     speed sticks (or reverses), a stuck one breaks away in the direction its reaction
@@ -239,14 +238,14 @@ def _switch(mdl, t, y_event, contact, run, rec, log, work):
     log_changes(t, y_event, y, before, modes, rec, log, run.counters)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _move_stuck(y, span):
     """Positions of a phase with every dof stuck after ``span``: q += p span."""
     for i in range(y.size // 2):
         y[2 * i] += y[2 * i + 1] * span
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _stuck_phase(mdl, tol, run, rec, log, t_end, mask, rc, work):
     """The closed-form phase with every dof stuck, up to its breakaway (or t_end)."""
     y, clock, counters = run.y, run.clock, run.counters
@@ -269,13 +268,24 @@ def _stuck_phase(mdl, tol, run, rec, log, t_end, mask, rc, work):
     return RUNNING
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, error_model="numpy", nogil=True)
 def integrate(mdl, tol, run, rec, log, stop):
     """Advance ``run`` (t, y, modes) towards stop.t_end; resumable after any return.
 
     mdl: :class:`~chaosmeas.sim.dynamics.KernelModel`, tol:
     :class:`~chaosmeas.sim.integrator.Tolerances`, run: :class:`RunState`, rec and log:
     the observers' buffers, stop: :class:`Stop`. Returns a kernel code (DONE, ...).
+
+    Every array the step loop touches is taken out of its named tuple here, once, and
+    the per-step helpers get those arrays (or scalars), never a named tuple: numba
+    counts the references of every array in a tuple handed to a function (an atomic
+    increment and decrement each), and with the model's, phase's and stepper's tuples
+    passed to the step helpers that was about 70 atomic pairs per step, 40 % of the
+    time (perf) and 2.4x against the monolithic kernel this driver replaced. The kernels
+    compile with error_model="numpy" (a division by zero gives inf/nan, which the step
+    control and ERR_NONFINITE handle, instead of raising): numba's refcount pruning
+    cannot drop a helper's reference counts across the exception path every float
+    division otherwise adds.
     """
     y, modes, clock, counters, armed = run.y, run.modes, run.clock, run.counters, run.armed
     rtol, atol, event_tol = tol.rtol, tol.atol, tol.event_tol
@@ -284,23 +294,38 @@ def integrate(mdl, tol, run, rec, log, stop):
     m = y.size
     n = m // 2
     stepper = new_stepper(m)
-    rc = stepper.dense
+    ks, y_stage, y_new, rc = stepper.ks, stepper.y_stage, stepper.y_new, stepper.dense
     phase = new_phase(n, k)
+    lin, drive, const, slip_dir = phase.lin, phase.drive, phase.const, phase.slip_dir
+    phase_modes = phase.modes
+    g, fp, fcode, eta = mdl.contacts, mdl.friction_params, mdl.friction_code, mdl.eta
+    v0, vs, sub_full = mdl.v0, mdl.velocity_scale, mdl.sub_full
+    w_belt = v0 / vs
+    log_room = log.t.size if log.enabled == 1 else -1
+    section_room = rec.sections_t.size if rec.section_kind == SECTION_EVENT else -1
     work = new_scratch(n, k)
     y_event = np.empty(m)
     armed_next = np.zeros(k, dtype=np.int64)
     # a slip whose v_r comes within the integration tolerance of 0 touches belt speed
-    touch_tol = atol + rtol * abs(mdl.v0 / mdl.velocity_scale)
+    touch_tol = atol + rtol * abs(w_belt)
     steps_this_call = 0
     need_k1 = True
     t_record = next_record_time(rec, counters)
     while True:
-        code = _check_limits(tol, run, rec, log, stop, steps_this_call)
+        t = clock[CLOCK_T]
+        if t - clock[CLOCK_WINDOW] >= 1.0:
+            clock[CLOCK_WINDOW] = t
+            counters[C_WINDOW_EVENTS] = 0
+        # rows the next transition may need: k + 1 (log_room/section_room -1: unbounded)
+        log_free = log_room - counters[C_LOGGED] - k - 1 if log_room >= 0 else 0
+        section_free = section_room - counters[C_SECTIONS] - k - 1 if section_room >= 0 else 0
+        counts = (counters[C_STEPS], counters[C_SECTIONS], counters[C_EVENTS], log_free,
+                  section_free)  # fmt: skip
+        code = _check_limits(tol, stop, t, counts, counters[C_WINDOW_EVENTS], steps_this_call)
         if code != RUNNING:
             return code
-        t = clock[CLOCK_T]
         mask = stuck_mask(modes)
-        if mdl.sub_full[mask] == 1:
+        if sub_full[mask] == 1:
             code = _stuck_phase(mdl, tol, run, rec, log, t_end, mask, rc, work)
             if code != RUNNING:
                 return code
@@ -328,8 +353,12 @@ def integrate(mdl, tol, run, rec, log, stop):
             continue
         if h <= resolution:
             return ERR_UNDERFLOW
-        update_phase(mdl, phase, modes, mask)
-        err = attempt_step(mdl, phase, modes, t, h, y, stepper, 0 if need_k1 else 1, rtol, atol)
+        if phase_stale(phase_modes, modes):
+            update_phase(mdl, phase, modes, mask)
+        err = attempt_step(
+            g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+            y_stage, y_new, 0 if need_k1 else 1, rtol, atol,
+        )  # fmt: skip
         need_k1 = False
         counters[C_STEPS] += 1
         steps_this_call += 1
@@ -351,14 +380,14 @@ def integrate(mdl, tol, run, rec, log, stop):
                 return ERR_STIFF
         else:
             counters[C_SMALL_STEPS] = 0
-        fill_dense(y, h, stepper)
+        fill_dense(y, h, ks, y_new, rc)
 
         # ---- events: slip contacts exactly on their polynomial, stuck ones sampled
         theta_event, contact = first_slip_event(
-            mdl, rc, modes, armed, armed_next, touch_tol, event_tol / h
+            g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
         )
         if mask != 0:
-            sample_reactions(mdl, phase, modes, rc, t, h, y, stepper.y_new, work)
+            sample_reactions(mdl, phase, modes, rc, t, h, y, y_new, work)
             theta_stuck, stuck = first_stuck_release(mdl, rc, t, h, modes, mask, event_tol, work)
             if theta_stuck < theta_event:
                 theta_event, contact = theta_stuck, stuck
@@ -370,9 +399,8 @@ def integrate(mdl, tol, run, rec, log, stop):
                     return BUFFER_FULL
                 t_record = next_record_time(rec, counters)
             clock[CLOCK_T] = t_end if last else t + h
-            ks = stepper.ks
             for i in range(m):
-                y[i] = stepper.y_new[i]
+                y[i] = y_new[i]
                 ks[0, i] = ks[6, i]
             for j in range(k):
                 if modes[j] != 0:
@@ -448,7 +476,7 @@ def stiffening_parameter(model: StickSlipModel, y, modes) -> tuple[str, float, f
     (|lambda|max ~ value^exponent with |exponent| >= 1/2, from a 25 % change), the one
     farthest from order one, since the paper models are non-dimensional; None if the
     model cannot be rebuilt with a changed parameter or nothing qualifies."""
-    from chaosmeas.sim.models.paper import replace_parameter
+    from chaosmeas.sim.models.registry import replace_parameter
 
     y = np.asarray(y, dtype=np.float64)
     modes = np.asarray(modes, dtype=np.int64)

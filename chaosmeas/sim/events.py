@@ -53,7 +53,7 @@ class Scratch(NamedTuple):
     lc: np.ndarray  # (2k,)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def new_scratch(n, k):
     """A :class:`Scratch` for n dof and k contacts."""
     return Scratch(
@@ -73,7 +73,7 @@ def new_scratch(n, k):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def event_functions(mdl, t, y, modes, mask, f, z, lam, out):
     """One function per contact, > 0 while its mode is valid (crossing to <= 0 = event)."""
     g = mdl.contacts
@@ -92,7 +92,7 @@ def event_functions(mdl, t, y, modes, mask, f, z, lam, out):
             out[j] = modes[j] * (w - w_belt)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def illinois_trial(a, b, ga, gb, iteration):
     """Next trial point of the Illinois method (modified regula falsi) on the bracket
     [a, b] with ga > 0 >= gb; a bisection every 8th iteration guarantees progress."""
@@ -104,7 +104,7 @@ def illinois_trial(a, b, ga, gb, iteration):
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def illinois_update(a, b, ga, gb, side, c, gc):
     """The bracket after the trial (c, gc): the end on the same side is replaced and, when
     the same end stays twice, the other end's value is halved (Illinois). Returns
@@ -122,7 +122,7 @@ def illinois_update(a, b, ga, gb, side, c, gc):
     return a, b, ga, gb, side
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _quartic_root(q, a, b, ga, gb, tol):
     """Crossing of the quartic q in [a, b] (q(a) = ga > 0 >= gb = q(b)) to ``tol``."""
     side = 0
@@ -137,7 +137,7 @@ def _quartic_root(q, a, b, ga, gb, tol):
 # ---- stuck contacts, every degree of freedom held: closed form
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def safe_step(gap, slope, curvature):
     """Largest h with gap - slope h - curvature h^2/2 > 0 (no crossing before t + h)."""
     # a reaction exactly on the static bound and moving inwards (slope < 0) stays stuck:
@@ -152,7 +152,7 @@ def safe_step(gap, slope, curvature):
     return (disc - slope) / curvature
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stuck_breakaway(mdl, t_a, y, mask, t_limit, event_tol, la, lb, lc):
     """Closed-form stick of every degree of freedom: first time after t_a at which some
     |lambda_j(t)| = mu0 F_N_j, with lambda(t) = la + lb (t - t_a) + lc cos(eta t).
@@ -239,14 +239,14 @@ def stuck_breakaway(mdl, t_a, y, mask, t_limit, event_tol, la, lb, lc):
 # ---- slip contacts: the quartic on the dense output
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quartic(q, theta):
     """Event function of a slip contact on the dense output, nested form of CONTD5."""
     t1 = 1.0 - theta
     return q[0] + theta * (q[1] + t1 * (q[2] + theta * (q[3] + t1 * q[4])))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quartic_slope(q, theta):
     """d/dtheta of :func:`quartic` from the power form a0 + a1 theta + ... + a4 theta^4."""
     a1 = q[1] + q[2]
@@ -255,7 +255,7 @@ def quartic_slope(q, theta):
     return a1 + theta * (2.0 * a2 + theta * (3.0 * a3 + 4.0 * q[4] * theta))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _slope_root(q, a, b, event_tol_theta):
     """Root of the slope on [a, b], where it is monotone and changes sign (bisection)."""
     sa = quartic_slope(q, a)
@@ -271,7 +271,7 @@ def _slope_root(q, a, b, event_tol_theta):
     return 0.5 * (a + b)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def bernstein_lowest(q):
     """Smallest Bernstein coefficient of the quartic ``q`` on [0, 1]: a lower bound of it
     there (convex hull property), exact at theta = 0 and 1."""
@@ -284,7 +284,7 @@ def bernstein_lowest(q):
     return min(q[0], b1, b2, b3, q[0] + q[1])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def slip_event(q, armed, touch_tol, event_tol_theta):
     """First event of a slip contact within a step: (theta, came_from_above).
 
@@ -370,14 +370,12 @@ def slip_event(q, armed, touch_tol, event_tol_theta):
     return 2.0, above
 
 
-@njit(cache=True, inline="always")
-def first_slip_event(mdl, rc, modes, armed, armed_next, touch_tol, event_tol_theta):
-    """Earliest event of the slipping contacts within a step with dense-output rows rc:
-    (theta, contact), (2.0, -1) if none. armed_next[j] <- whether contact j's event
-    function has been above touch_tol by the end of the step."""
-    g = mdl.contacts
+@njit(cache=True, error_model="numpy", inline="always")
+def first_slip_event(g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol_theta):
+    """Earliest event of the slipping contacts (rows g of G, belt speed w_belt) within a
+    step with dense-output rows rc: (theta, contact), (2.0, -1) if none. armed_next[j] <-
+    whether contact j's event function has been above touch_tol by the end of the step."""
     n = g.shape[1]
-    w_belt = mdl.v0 / mdl.velocity_scale
     theta_event = 2.0
     contact = -1
     for j in range(modes.size):
@@ -413,7 +411,7 @@ def first_slip_event(mdl, rc, modes, armed, armed_next, touch_tol, event_tol_the
 # ---- stuck contacts while some dof still slips: sampled, then refined
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _event_on_dense(ctx, theta):
     """Event function ``j`` at theta of the step (ctx = mdl, rc, t, h, modes, mask, j,
     scratch)."""
@@ -423,7 +421,7 @@ def _event_on_dense(ctx, theta):
     return work.g[j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dense_root(ctx, a, b, ga, gb, tol):
     """Crossing of the event function of ctx (see :func:`_event_on_dense`) in [a, b]."""
     side = 0
@@ -435,7 +433,7 @@ def _dense_root(ctx, a, b, ga, gb, tol):
     return b
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sample_reactions(mdl, phase, modes, rc, t, h, y, y_new, work):
     """work.samples[s] <- bound - |lambda| of the stuck contacts at theta = s / N_EVENT_SAMPLES
     of the step (the end points are y and y_new exactly)."""
@@ -456,7 +454,7 @@ def sample_reactions(mdl, phase, modes, rc, t, h, y, y_new, work):
         reaction_bound_gaps(mdl, phase, modes, cos_s, scratch, work.mu, work.samples, s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stuck_release(mdl, rc, t, h, modes, mask, j, event_tol, work):
     """First release of stuck contact j within a step from the sampled g = bound - |lam|
     in work.samples (see :func:`sample_reactions`).
@@ -509,7 +507,7 @@ def stuck_release(mdl, rc, t, h, modes, mask, j, event_tol, work):
     return 2.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def first_stuck_release(mdl, rc, t, h, modes, mask, event_tol, work):
     """Earliest release of the stuck contacts within the step: (theta, contact)."""
     theta_event = 2.0

@@ -130,13 +130,13 @@ class Stepper(NamedTuple):
     dense: np.ndarray  # (dense rows, m)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def new_stepper(m):
     """Workspace of :class:`Stepper` for a state of m entries."""
     return Stepper(np.empty((DP_STAGES, m)), np.empty(m), np.empty(m), np.zeros((DP_DENSE_ROWS, m)))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dense_value(rc, theta, out):
     """The continuous extension at theta in [0, 1] (nested form of Hairer's CONTD5)."""
     t1 = 1.0 - theta
@@ -146,7 +146,7 @@ def dense_value(rc, theta, out):
         )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def linear_dense(rc, y, span):
     """Dense-output rows of the motion q(t) = q0 + p (t - t_a), p fixed over ``span``."""
     m = y.size
@@ -159,23 +159,24 @@ def linear_dense(rc, y, span):
         rc[1, 2 * i] = y[2 * i + 1] * span
 
 
-@njit(cache=True, inline="always")
-def attempt_step(mdl, phase, modes, t, h, y, stepper, first_stage, rtol, atol):
+@njit(cache=True, error_model="numpy", inline="always")
+def attempt_step(
+    g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
+    first_stage, rtol, atol,
+):  # fmt: skip
     """One Dormand-Prince 5(4) step of size h from (t, y) in the assembled phase.
+
+    g, fp, fcode, v0, vs, eta: contacts, friction law, belt and forcing frequency of the
+    :class:`~chaosmeas.sim.dynamics.KernelModel`; lin, drive, const, slip_dir: the
+    :class:`~chaosmeas.sim.dynamics.Phase` operators; ks, y_stage, y_new: the
+    :class:`Stepper` arrays. The arrays are passed one by one, not in their named tuples:
+    a named tuple handed to a helper inside the step loop has every array in it
+    reference-counted (an atomic increment and decrement each) at every step, which cost
+    the engine 2.4x (see :func:`chaosmeas.sim.engine.integrate`).
 
     Stages ``first_stage``..6 are evaluated (stage 0 is carried over when FSAL applies);
     the last stage is f(t + h, y_new). Returns the scaled error norm (Hairer's err)."""
-    ks, y_stage, y_new = stepper.ks, stepper.y_stage, stepper.y_new
-    g, fp, fcode, v0, vs = (
-        mdl.contacts,
-        mdl.friction_params,
-        mdl.friction_code,
-        mdl.v0,
-        mdl.velocity_scale,
-    )
-    lin, drive, const, slip_dir = phase.lin, phase.drive, phase.const, phase.slip_dir
     m = y.size
-    eta = mdl.eta
     cos_t = 0.0
     for st in range(first_stage, DP_STAGES):
         c_st = DP_C[st]
@@ -208,7 +209,7 @@ def attempt_step(mdl, phase, modes, t, h, y, stepper, first_stage, rtol, atol):
     return math.sqrt(err / m)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def next_step_size(err, h, facold):
     """PI step-size control (Hairer & Wanner's DOPRI5: beta = 0.04): the next h after an
     accepted step (err <= 1) or the retry after a rejected one."""
@@ -220,10 +221,9 @@ def next_step_size(err, h, facold):
     return h / fac
 
 
-@njit(cache=True, inline="always")
-def fill_dense(y, h, stepper):
-    """Dense-output rows (CONTD5) of the accepted step from y to stepper.y_new."""
-    ks, y_new, rc = stepper.ks, stepper.y_new, stepper.dense
+@njit(cache=True, error_model="numpy", inline="always")
+def fill_dense(y, h, ks, y_new, rc):
+    """Dense-output rows rc (CONTD5) of the accepted step from y to y_new (stages ks)."""
     for i in range(y.size):
         dy = y_new[i] - y[i]
         bspl = h * ks[0, i] - dy

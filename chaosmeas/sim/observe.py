@@ -119,7 +119,7 @@ def stick_intervals(
     return np.array(intervals, dtype=np.float64).reshape(-1, 2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _store_row(rows, n, values):
     """rows[n] <- values, element by element: a slice assignment would compile numba's
     broadcast checks and their error-message formatting into the kernel (about a sixth
@@ -128,7 +128,7 @@ def _store_row(rows, n, values):
         rows[n, i] = values[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def next_record_time(rec, counters):
     """Earliest time at which :func:`record_interval` has something to record (inf if
     nothing): the integrator skips the call for steps that end before it."""
@@ -140,7 +140,7 @@ def next_record_time(rec, counters):
     return t_next
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def record_interval(rc, t_a, h, t_b, rec, counters, scratch):
     """Record the uniform samples and stroboscopic points in (t_a, t_b] (t_a itself for
     k = 0) from the interpolant ``rc`` of the phase [t_a, t_a + h]. Returns True when a
@@ -182,7 +182,7 @@ def record_interval(rc, t_a, h, t_b, rec, counters, scratch):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def log_changes(t, y_event, y, before, modes, rec, log, counters):
     """Count, log and section the mode changes before -> modes at time t: the log keeps
     the state y_event on the switching surface, the event section the state y after it."""

@@ -107,7 +107,7 @@ FIG3C_LAW_I = LawI(mu0=0.4, mu=0.23)
 FIG3D_LAW_II = LawII(mu0=0.4, mu1=0.1, lam=99.4, alpha=0.7)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mu_slip(code, params, speed):
     """mu on a slip branch as a function of speed = sgn(v_r) v_r (may dip below 0)."""
     if code == LAW_I_CODE:
@@ -115,7 +115,7 @@ def mu_slip(code, params, speed):
     return (params[0] - params[1]) / (1.0 + params[2] * speed) + params[1] + params[3] * speed**2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dmu_slip(code, params, speed):
     """d mu / d speed on a slip branch (speed = sgn(v_r) v_r)."""
     if code == LAW_I_CODE:
@@ -124,7 +124,7 @@ def dmu_slip(code, params, speed):
     return -(params[0] - params[1]) * params[2] / denominator**2 + 2.0 * params[3] * speed
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _mu(code, params, v_r):
     """mu(v_r) of the law; mu0 (the static coefficient) at v_r == 0."""
     if v_r == 0.0:
@@ -132,7 +132,7 @@ def _mu(code, params, v_r):
     return mu_slip(code, params, abs(v_r))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dmu(code, params, v_r):
     """d mu / d v_r for v_r != 0 (the law is even in v_r, so the sign of v_r enters)."""
     if v_r > 0.0:
