@@ -446,3 +446,22 @@ def test_model_a_offers_no_deflection(model_a_toml):
     text = model_a_toml + '[measurement]\nquantity = "deflection"\n'
     with pytest.raises(SceneError, match=r"measurable: x1, x2"):
         loads_scene(text)
+
+
+def test_stiff_message_advice_works_through_the_scene():
+    """The stiff-scene message says to raise the integrator option stiff_ratio: a scene
+    takes it (and stiff_steps) in [integrator] or as an override, and then the run that
+    was stopped goes on (model B with gamma = 1e-6 stops near t = 1.6 by default)."""
+    from chaosmeas.sim.engine import simulate
+
+    stiff = load_scene("model_b").with_overrides({"gamma": 1e-6})
+    model, y0 = stiff.build_model(), stiff.y0
+    with pytest.raises(InputError, match=r"stiff scene.*stiff_ratio \(now 100000\)"):
+        simulate(model, y0, 3.0, options=stiff.integrator_options(), log_events=False)
+    relaxed = stiff.with_overrides({"stiff_ratio": 1e9, "stiff_steps": 5000})
+    assert relaxed.integrator == {"stiff_ratio": 1e9, "stiff_steps": 5000}
+    run = simulate(model, y0, 3.0, options=relaxed.integrator_options(), log_events=False)
+    assert run.final_t == 3.0
+    table = "[integrator]\nstiff_ratio = 1e12\nstiff_steps = 10\n"
+    options = loads_scene(bundled_scene_text("model_b") + table).integrator_options()
+    assert options.stiff_ratio == 1e12 and options.stiff_steps == 10

@@ -32,6 +32,12 @@ from chaosmeas.sim.scene import load_scene, loads_scene
             r"integrator\.max_steps must be an integer",
         ),
         ("x2 = 1.0", "x2 = 1.0\n[integrator]\nrtoll = 1e-9", r"did you mean 'rtol'"),
+        (
+            "x2 = 1.0",
+            "x2 = 1.0\n[integrator]\nstiff_ratio = 0.0",
+            r"integrator\.stiff_ratio = 0\.0",
+        ),
+        ("x2 = 1.0", "x2 = 1.0\n[integrator]\nstiff_steps = 0", r"integrator\.stiff_steps = 0"),
         ("x2 = 1.0", "x2 = 1.0\n[simulation]\ntransient = -1.0", r"simulation\.transient = -1\.0"),
         ("x2 = 1.0", "x2 = 1.0\n[simulation]\nduration = 0.0", r"simulation\.duration = 0\.0"),
         ("x2 = 1.0", "x2 = 1.0\n[damping]\nratio = -0.05", r"damping\.ratio = -0\.05"),

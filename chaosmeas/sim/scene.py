@@ -87,6 +87,14 @@ _INTEGRATOR = {
     "h_max": positive("largest step", required=False),
     "max_events_per_time": positive("chattering guard: events per unit time", required=False),
     "max_steps": Key("step budget", int, False, lambda v: v > 0, "> 0"),
+    # the stiffness guard the "stiff scene" message tells the user to relax
+    "stiff_ratio": positive(
+        "stiffness guard: slowest period / step size counted as collapsed",
+        required=False,
+    ),
+    "stiff_steps": Key(
+        "stiffness guard: collapsed steps in a row", int, False, lambda v: v > 0, "> 0"
+    ),
 }
 
 INTEGRATOR_DEFAULTS = "those of chaosmeas.sim.engine.IntegratorOptions"
