@@ -26,20 +26,26 @@ Poincare map, per unit time).
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError
-from chaosmeas.sim.engine import IntegratorOptions, kernel_model, simulate
+from chaosmeas.sim import dynamics, events, integrator, variational
+from chaosmeas.sim.compiled import announce_compilation, refresh_if_sources_changed
+from chaosmeas.sim.dynamics import kernel_model
+from chaosmeas.sim.engine import IntegratorOptions, integrate, simulate
+from chaosmeas.sim.models import friction
 from chaosmeas.sim.models.paper import StickSlipModel
 from chaosmeas.sim.variational import (
-    _field,
-    _jacobian,
-    _post_event_state,
-    _projected_inverse_mass,
-    _saltation,
+    flow,
+    jacobian_at,
+    post_event_state,
+    projected_inverse_mass,
+    saltation,
     workspace,
 )
 
@@ -147,7 +153,7 @@ def _rk4_segment(mdl, t_a, t_b, y, modes, q, k, h_max, work, jac, buf):
     if span <= 0.0:
         return
     m = y.size
-    sub_full = mdl[16]
+    sub_full = mdl.sub_full
     from_mask = 0
     for j in range(modes.size):
         if modes[j] == 0:
@@ -200,8 +206,8 @@ def _augmented(mdl, t, x, modes, k, work, jac, out):
     for i in range(m):
         ys[i] = x[i, 0]
     fy = work[5]
-    _field(mdl, t, ys, modes, work, fy)
-    _jacobian(mdl, ys, modes, work, jac)
+    flow(mdl, t, ys, modes, work, fy)
+    jacobian_at(mdl, ys, modes, work, jac)
     for i in range(m):
         out[i, 0] = fy[i]
         for c in range(k):
@@ -255,7 +261,7 @@ def _set_flow_column(mdl, t, y, modes, q, work, reference_norm):
     """Column 0 <- f(t, y) / reference_norm (the propagated flow direction, exactly).
     Returns |f(t, y)|."""
     fy = work[6]
-    _field(mdl, t, y, modes, work, fy)
+    flow(mdl, t, y, modes, work, fy)
     norm = 0.0
     for i in range(y.size):
         norm += fy[i] * fy[i]
@@ -265,15 +271,45 @@ def _set_flow_column(mdl, t, y, modes, q, work, reference_norm):
     return norm
 
 
+class Track(NamedTuple):
+    """The engine's trajectory as the tangent integration reads it: the event log
+    (time, contact, mode after, state on the switching surface) and the samples."""
+
+    ev_t: np.ndarray
+    ev_c: np.ndarray
+    ev_to: np.ndarray
+    ev_y: np.ndarray
+    s_t: np.ndarray
+    s_y: np.ndarray
+
+
 @njit(cache=True)
-def _benettin(
-    mdl, t0, y0, modes0, ev_t, ev_c, ev_from, ev_to, ev_y, s_t, s_y, h_max, autonomous,
-    sums_out, k_out,
-):  # fmt: skip
-    """Benettin QR along the engine's trajectory; returns the final column count.
+def _apply_saltation(sal, q, k, tmp):
+    """q[:, :k] <- S q[:, :k]; returns max(1, max |S_rc|) (the scale of S)."""
+    m = q.shape[0]
+    size = 1.0
+    for r in range(m):
+        for c in range(m):
+            size = max(size, abs(sal[r, c]))
+    for c in range(k):
+        for r in range(m):
+            acc = 0.0
+            for l in range(m):
+                acc += sal[r, l] * q[l, c]
+            tmp[r, c] = acc
+    for c in range(k):
+        for r in range(m):
+            q[r, c] = tmp[r, c]
+    return size
+
+
+@njit(cache=True)
+def _benettin(mdl, t0, y0, modes0, track, h_max, autonomous, sums_out, k_out):
+    """Benettin QR along the engine's trajectory ``track``; returns the final column count.
 
     sums_out[i] <- accumulated log R sums after sample i (QR at every sample and event).
     """
+    ev_t, ev_c, ev_to, ev_y, s_t, s_y = track
     m = y0.size
     n = m // 2
     k_c = modes0.size
@@ -299,8 +335,8 @@ def _benettin(
         if modes[j] == 0:
             mask |= 1 << j
     if mask != 0:
-        minv = mdl[0]
-        _projected_inverse_mass(mdl, mask, pm)
+        minv = mdl.minv
+        projected_inverse_mass(mdl, mask, pm)
         # Pi_S = (Pi_S M^-1) M; M = inverse of minv
         mass = np.linalg.inv(minv)
         for c in range(m):
@@ -351,24 +387,12 @@ def _benettin(
             k = _gram_schmidt(q, k, 0, sums, 1e-300)
             if autonomous:
                 flow_norm = flow_norm_new
-            _post_event_state(mdl, y, modes, work, y_plus)
-            code = _saltation(mdl, t_next, y, before, y_plus, modes, work, sal)
+            post_event_state(mdl, y, modes, work, y_plus)
+            code = saltation(mdl, t_next, y, before, y_plus, modes, work, sal)
             for i in range(m):
                 y[i] = y_plus[i]
             if code >= 0:
-                size = 1.0
-                for r in range(m):
-                    for c in range(m):
-                        size = max(size, abs(sal[r, c]))
-                for c in range(k):
-                    for r in range(m):
-                        acc = 0.0
-                        for l in range(m):
-                            acc += sal[r, l] * q[l, c]
-                        tmp[r, c] = acc
-                for c in range(k):
-                    for r in range(m):
-                        q[r, c] = tmp[r, c]
+                size = _apply_saltation(sal, q, k, tmp)
                 if autonomous:
                     flow_norm_new = _set_flow_column(mdl, t_next, y, modes, q, work, flow_norm)
                 tol = COLLAPSE_TOL * size if sticks else 1e-300
@@ -393,6 +417,12 @@ def _benettin(
 
 # ---------------------------------------------------------------------------------------
 # Python driver
+
+
+# numba's cache stamp covers the defining file only; _benettin compiles in these modules
+refresh_if_sources_changed(
+    _benettin, sys.modules[__name__], variational, dynamics, events, integrator, friction
+)
 
 
 def _period(model: StickSlipModel) -> float:
@@ -428,6 +458,7 @@ def lyapunov_spectrum(
         raise InputError(f"n_blocks = {n_blocks}: need at least 2 blocks for an uncertainty")
     if not tangent_step > 0:
         raise InputError(f"tangent step {tangent_step!r} must be > 0")
+    announce_compilation(integrate, _benettin)
     period = _period(model)
     transient = transient_periods * period
     options = options or IntegratorOptions()
@@ -450,11 +481,12 @@ def lyapunov_spectrum(
     sums = np.zeros((s_t.size, model.n_state))
     k_out = np.zeros(s_t.size, dtype=np.int64)
     autonomous = not model.forced
+    track = Track(
+        ev.t, ev.contact, ev.mode_to, np.ascontiguousarray(ev.y), s_t, np.ascontiguousarray(s_y)
+    )
     _benettin(
         kernel_model(model), t_start, np.ascontiguousarray(y, dtype=np.float64),
-        run.initial_modes.astype(np.int64), ev.t, ev.contact, ev.mode_from, ev.mode_to,
-        np.ascontiguousarray(ev.y), s_t, np.ascontiguousarray(s_y), float(tangent_step),
-        autonomous, sums, k_out,
+        run.initial_modes.astype(np.int64), track, float(tangent_step), autonomous, sums, k_out,
     )  # fmt: skip
     elapsed = s_t - t_start
     total = elapsed[-1]
