@@ -36,6 +36,7 @@ def test_summary_rows_describe_the_run_with_units(run):
 
 def test_repr_html_holds_the_table_and_a_decodable_thumbnail(run):
     fragment = trajectory_html(run)
+    assert run._repr_html_() == fragment  # what Jupyter shows for a Trajectory
     assert fragment.count("<tr>") == len(summary_rows(run))
     (data,) = re.findall(r'src="data:image/png;base64,([^"]+)"', fragment)
     png = base64.b64decode(data)

@@ -162,6 +162,11 @@ class Trajectory:
     def message(self) -> str:
         return self.status.message
 
+    def _repr_html_(self) -> str:  # Jupyter: a summary table and a thumbnail
+        from chaosmeas.sim.display import trajectory_html
+
+        return trajectory_html(self)
+
 
 class RunState(NamedTuple):
     """Where a run is, resumable: state, modes, clock (CLOCK_* slots), counters (C_* of
