@@ -58,3 +58,19 @@ def test_long_record_has_bounded_bins_and_keeps_its_line():
     assert s.frequencies.size == MAX_SEGMENT // 2 + 1
     assert s.is_line_spectrum
     assert abs(s.line_frequencies[0] - 0.01234) <= s.resolution
+
+
+def test_welch_in_blocks_is_scipys_average_in_bounded_blocks(monkeypatch):
+    # a long record's segments are transformed a block at a time (bounded memory): the
+    # mean must be scipy's one-call Welch mean, also with a last, partial block
+    from scipy import signal
+
+    from chaosmeas.analysis import spectrum
+
+    monkeypatch.setattr(spectrum, "SEGMENTS_PER_BLOCK", 3)
+    x = np.random.default_rng(4).standard_normal(20_000).cumsum()
+    for nperseg in (256, 1000, 4096):
+        f_ref, p_ref = signal.welch(x, fs=2.5, window="hann", nperseg=nperseg, detrend="constant")
+        f, p = spectrum.welch_in_blocks(x, 2.5, nperseg)
+        np.testing.assert_array_equal(f, f_ref)
+        np.testing.assert_allclose(p, p_ref, rtol=1e-12, atol=1e-15 * p_ref.max())

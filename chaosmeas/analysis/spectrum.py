@@ -83,7 +83,7 @@ def power_spectrum(
         raise InputError("the series contains NaN or infinite values; remove or interpolate them")
     fs = 1.0 if sampling_rate is None else float(sampling_rate)
     nperseg = int(min(x.size, MAX_SEGMENT, max(64, x.size // max(1, int(segments)))))
-    freqs, p = signal.welch(x, fs=fs, window="hann", nperseg=nperseg, detrend="constant")
+    freqs, p = welch_in_blocks(x, fs, nperseg)
     total = float(p.sum())
     if total <= 0.0:
         raise InputError("the series has no power at non-zero frequency: it is constant")
@@ -103,6 +103,27 @@ def power_spectrum(
         threshold=float(threshold),
         resolution=float(fs / nperseg),
     )
+
+
+# segments transformed at once: bounds the memory of a long record's spectrum (scipy's
+# welch windows and transforms every segment in one array: 10^8 samples, 2^16-sample
+# segments, ~3000 segments, would take ~3 GB)
+SEGMENTS_PER_BLOCK = 64
+
+
+def welch_in_blocks(x: np.ndarray, fs: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
+    """Welch's average (Hann windows, 50 % overlap, constant detrend, density) over the
+    segments of ``x``, ``SEGMENTS_PER_BLOCK`` segments at a time: the same mean as one
+    :func:`scipy.signal.welch` call (segment starts are aligned), in bounded memory."""
+    step = nperseg - nperseg // 2
+    n_segments = (x.size - nperseg) // step + 1
+    total = None
+    for first in range(0, n_segments, SEGMENTS_PER_BLOCK):
+        count = min(SEGMENTS_PER_BLOCK, n_segments - first)
+        block = x[first * step : (first + count - 1) * step + nperseg]
+        freqs, p = signal.welch(block, fs=fs, window="hann", nperseg=nperseg, detrend="constant")
+        total = p * count if total is None else total + p * count
+    return freqs, total / n_segments
 
 
 def _lines(p: np.ndarray, contrast: float, neighbourhood: int):
