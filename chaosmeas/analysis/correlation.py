@@ -534,6 +534,20 @@ def _check_norm(norm: str) -> None:
         raise InputError(f"norm must be one of {NORMS}, got {norm!r}")
 
 
+def _checked_sum_arguments(x, dimensions, delay, theiler, norm):
+    """The series, dimensions, delay and Theiler window of a correlation sum, checked
+    (the window defaults to :func:`default_theiler`)."""
+    x = as_series(x)
+    dims = _as_dimensions(dimensions)
+    check_embedding_parameters(int(dims[-1]), delay)
+    _check_norm(norm)
+    delay = int(delay)
+    theiler = default_theiler(delay) if theiler is None else int(theiler)
+    if theiler < 0:
+        raise InputError(f"Theiler window must be >= 0 samples, got {theiler}")
+    return x, dims, delay, theiler
+
+
 def _check_length(n: int, max_m: int, delay: int, theiler: int) -> None:
     # one admissible pair: W + 2 vectors
     need = minimum_length(max_m, delay, theiler + 2)
@@ -653,15 +667,8 @@ def correlation_sum(
     seed : seed of the reference-point (and default-radius) subsample.
     progress : optional callable receiving the fraction of work done, in [0, 1].
     """
-    x = as_series(x)
-    dims = _as_dimensions(dimensions)
-    check_embedding_parameters(int(dims[-1]), delay)
-    _check_norm(norm)
-    delay = int(delay)
+    x, dims, delay, theiler = _checked_sum_arguments(x, dimensions, delay, theiler, norm)
     max_m = int(dims[-1])
-    theiler = default_theiler(delay) if theiler is None else int(theiler)
-    if theiler < 0:
-        raise InputError(f"Theiler window must be >= 0 samples, got {theiler}")
     _check_length(x.size, max_m, delay, theiler)
     if radii is None:
         radii = default_radii(
@@ -796,15 +803,8 @@ def fixed_mass_correlation_sum(
     ~target_pairs * C_2(r) / C_M(r) below it, independent of N at fixed statistics, plus
     an O(N) box sort per block and one sort of the series.
     """
-    x = as_series(x)
-    dims = _as_dimensions(dimensions)
-    check_embedding_parameters(int(dims[-1]), delay)
-    _check_norm(norm)
-    delay = int(delay)
+    x, dims, delay, theiler = _checked_sum_arguments(x, dimensions, delay, theiler, norm)
     max_m = int(dims[-1])
-    theiler = default_theiler(delay) if theiler is None else int(theiler)
-    if theiler < 0:
-        raise InputError(f"Theiler window must be >= 0 samples, got {theiler}")
     if int(target_pairs) < 1 or int(min_references) < 1 or int(block) < 1:
         raise InputError("target_pairs, min_references and block must be positive integers")
     _check_length(x.size, max_m, delay, theiler)

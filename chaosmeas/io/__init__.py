@@ -8,26 +8,6 @@ lays out text (encoding, dialect, header, units) and :mod:`chaosmeas.io.checks` 
 checks every reader's samples go through (non-finite values, spikes, time grid, rates).
 """
 
-from chaosmeas.io.read import (
-    DEFAULT_MAX_SAMPLES,
-    RATE_TOLERANCE,
-    TREND_WARNING_FRACTION,
-    UNIFORM_TOLERANCE,
-    WAV_FULL_READ_LIMIT,
-    Series,
-    read_csv,
-    read_series,
-    read_wav,
-)
-
-__all__ = [
-    "DEFAULT_MAX_SAMPLES",
-    "RATE_TOLERANCE",
-    "TREND_WARNING_FRACTION",
-    "UNIFORM_TOLERANCE",
-    "WAV_FULL_READ_LIMIT",
-    "Series",
-    "read_csv",
-    "read_series",
-    "read_wav",
-]
+# the package's public names are io.read's, listed once there
+from chaosmeas.io.read import *  # noqa: F403
+from chaosmeas.io.read import __all__  # noqa: F401
