@@ -196,3 +196,27 @@ def test_short_record_advice_names_options_that_work():
         analyse(rs.henon(shortest - 1)[:, 0], config=config)
     with pytest.raises(InputError, match="--max-dim"):
         analyse(x, config=AnalysisConfig(max_dim=1))
+
+
+def test_cross_checks_beside_the_slope_fit_are_in_the_analysis_and_the_json(
+    henon_analysis, lorenz_analysis
+):
+    # Takens-Theiler D2 and K2 on the slope fit's own sums and scaling region, and the RQA
+    # of the standard recurrence window (issue 15): Henon D2 1.22 (Grassberger & Procaccia
+    # 1983) within the ML estimate's error, K2 positive and about 0.33 per iteration
+    import json
+
+    takens, k2 = henon_analysis.takens, henon_analysis.entropy
+    assert takens.scaling_region == henon_analysis.dimension.scaling_region
+    assert abs(takens.value - 1.22) <= 2 * takens.uncertainty
+    assert k2.unit == "1/sample" and 0.2 < k2.value < 0.6
+    data = json.loads(json.dumps(henon_analysis.to_dict(), allow_nan=False))
+    assert data["takens_theiler"]["value"] == pytest.approx(takens.value)
+    assert data["k2_entropy"]["unit"] == "1/sample"
+    rqa = data["recurrence"]
+    assert rqa["computed"] and rqa["recurrence_rate"] == pytest.approx(0.05, abs=0.005)
+    assert rqa["window_vectors"] == 1000
+    # a flow sampled in time: K2 per second, Takens-Theiler near Lorenz's 2.05
+    lorenz = lorenz_analysis
+    assert lorenz.entropy.unit == "1/s"
+    assert abs(lorenz.takens.value - 2.05) <= 2 * lorenz.takens.uncertainty

@@ -33,6 +33,7 @@ from chaosmeas.analysis.format import (
     unit_label,
     with_uncertainty,
 )
+from chaosmeas.analysis.recurrence import STANDARD_RATE, STANDARD_WINDOW
 from chaosmeas.io import Series
 
 __all__ = ["DECISIVE_SIZE", "DPI", "PANELS", "PANEL_SIZE", "Panel", "draw", "time_scale"]
@@ -372,8 +373,10 @@ def embedding_dimension_panel(analysis, series: Series):
     return figure
 
 
-RECURRENCE_RATE = 0.05  # the recurrence panel's threshold: a fixed 5 % recurrence rate
-RECURRENCE_WINDOW = 1000  # the recurrence panel shows at most this many delay vectors
+# the recurrence panel's threshold (a fixed recurrence rate) and window (delay vectors):
+# the analysis' standard ones, whose RQA measures the JSON gives
+RECURRENCE_RATE = STANDARD_RATE
+RECURRENCE_WINDOW = STANDARD_WINDOW
 
 
 def _recurrence_dimension(analysis) -> int:

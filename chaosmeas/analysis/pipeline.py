@@ -31,6 +31,7 @@ from chaosmeas.analysis.dimension import (
 )
 from chaosmeas.analysis.embedding import as_series, minimum_length
 from chaosmeas.analysis.embedding_dimension import CaoEstimate, cao
+from chaosmeas.analysis.entropy import EntropyEstimate, correlation_entropy
 from chaosmeas.analysis.kind import RecordKind, detect_kind
 from chaosmeas.analysis.lyapunov import LyapunovEstimate, largest_lyapunov
 from chaosmeas.analysis.noise_reduction import (
@@ -39,9 +40,16 @@ from chaosmeas.analysis.noise_reduction import (
     denoised_surrogate_test,
     reduce_noise,
 )
+from chaosmeas.analysis.recurrence import (
+    STANDARD_RATE,
+    STANDARD_WINDOW,
+    RecurrenceQuantification,
+    recurrence_quantification,
+)
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
 from chaosmeas.analysis.stationarity import StationarityTest, stationarity_test
 from chaosmeas.analysis.surrogates import SurrogateTest, surrogate_test
+from chaosmeas.analysis.takens import TakensEstimate, takens_theiler
 from chaosmeas.analysis.verdict import (
     Verdict,
     VerdictRules,
@@ -146,6 +154,11 @@ class Analysis:
     noise_reduction: NoiseReduction | None = None  # issue 15: config.denoise
     stationarity: StationarityTest | None = None
     embedding: CaoEstimate | None = None  # Cao's E1/E2, the verdict's "embedding" row
+    # cross-checks beside the slope fit (issue 15), on the same sums and scaling region:
+    # Takens-Theiler D2, K2 entropy, and the RQA of the standard recurrence window
+    takens: TakensEstimate | None = None
+    entropy: EntropyEstimate | None = None
+    recurrence: RecurrenceQuantification | None = None
     # (label, D2, uncertainty, first sample, stop sample) of the two parts of a flagged record
     parts: tuple[tuple, ...] = ()
     stride: int = 1
@@ -229,6 +242,9 @@ class Analysis:
             },
             "lyapunov": _lyapunov_dict(self.lyapunov, rate),
             "embedding": _embedding_dict(self.embedding),
+            "takens_theiler": _takens_dict(self.takens),
+            "k2_entropy": _entropy_dict(self.entropy),
+            "recurrence": _recurrence_dict(self.recurrence),
             "kind": _kind_dict(self.kind),
             "period": getattr(self.verdict, "period", None),
             "evidence": [
@@ -556,6 +572,11 @@ def analyse(
         embedding = _cao(record, tau_e, theiler_e, config.max_dim, warnings)
     tick("embedding", start)
 
+    # 5a''. cross-checks beside the slope fit: Takens-Theiler D2, K2, RQA (issue 15)
+    start = time.perf_counter()
+    takens, entropy, rqa = _cross_checks(cs, dimension, record, tau_e, theiler_e, rate_e, warnings)
+    tick("cross_checks", start)
+
     # 5b. surrogates, when they can change the verdict
     start = time.perf_counter()
     report("surrogates", 0.9)
@@ -637,6 +658,9 @@ def analyse(
         noise_reduction=noise_reduction,
         stationarity=test_st,
         embedding=embedding,
+        takens=takens,
+        entropy=entropy,
+        recurrence=rqa,
         parts=parts,
         stride=stride,
         noise_level=noise.sigma,
@@ -661,6 +685,68 @@ def _split_parts(x, rate, config, test: StationarityTest) -> tuple:
         d = part.dimension
         parts.append((part.verdict.label, d.value, d.uncertainty, a, b))
     return tuple(parts)
+
+
+def _cross_checks(cs, dimension, record, tau, theiler, rate, warnings):
+    """Takens-Theiler D2 and K2 over the slope fit's scaling region (none without one),
+    and the RQA of the first :data:`~chaosmeas.analysis.recurrence.STANDARD_WINDOW` delay
+    vectors at a :data:`~chaosmeas.analysis.recurrence.STANDARD_RATE` recurrence rate in the
+    embedding where D2 saturated (else m = 3)."""
+    takens = entropy = rqa = None
+    region = dimension.scaling_region
+    try:
+        if region is not None:
+            with np.errstate(all="ignore"):
+                takens = takens_theiler(cs, scaling_region=region)
+                entropy = correlation_entropy(cs, rate, scaling_region=region)
+        m = int(dimension.embedding_dimension or 3)
+        window = record[: STANDARD_WINDOW + (m - 1) * tau]
+        if window.size - (m - 1) * tau >= 10 and np.ptp(window) > 0:
+            rqa = recurrence_quantification(
+                window, m, tau, recurrence_rate=STANDARD_RATE, theiler=theiler
+            )
+    except InputError as exc:
+        warnings.append(f"a cross-check (Takens-Theiler, K2 or RQA) was not computed: {exc}")
+    return takens, entropy, rqa
+
+
+def _takens_dict(t: TakensEstimate | None) -> dict:
+    if t is None:
+        return {"value": None, "uncertainty": None, "scaling_region": None}
+    return {
+        "value": t.value,
+        "uncertainty": t.uncertainty,
+        "statistical_error": t.statistical_error,
+        "scaling_region": list(t.scaling_region) if t.scaling_region else None,
+    }
+
+
+def _entropy_dict(k: EntropyEstimate | None) -> dict:
+    if k is None:
+        return {"value": None, "uncertainty": None, "unit": None}
+    return {
+        "value": k.value,
+        "uncertainty": k.uncertainty,
+        "unit": k.unit,
+        "scaling_region": list(k.scaling_region) if k.scaling_region else None,
+    }
+
+
+def _recurrence_dict(q: RecurrenceQuantification | None) -> dict:
+    if q is None:
+        return {"computed": False}
+    return {
+        "computed": True,
+        "window_vectors": STANDARD_WINDOW,
+        "radius": q.radius,
+        "radius_source": q.radius_source,
+        "recurrence_rate": q.recurrence_rate,
+        "determinism": q.determinism,
+        "laminarity": q.laminarity,
+        "mean_diagonal_line": q.mean_diagonal_line,
+        "trapping_time": q.trapping_time,
+        "longest_diagonal_line": q.longest_diagonal_line,
+    }
 
 
 def _cao(x, tau, theiler, max_dim, warnings) -> CaoEstimate | None:

@@ -54,6 +54,12 @@ EXACT_QUANTILE_PAIRS = 2_000_000
 PLOT_POINTS = 1000
 
 
+# the analysis' standard recurrence picture and RQA (analyse-file's JSON and report): the
+# first STANDARD_WINDOW delay vectors at the radius of a STANDARD_RATE recurrence rate
+STANDARD_RATE = 0.05
+STANDARD_WINDOW = 1000
+
+
 @dataclass(frozen=True)
 class RecurrenceQuantification:
     """RQA measures of Marwan et al. (2007) at the threshold ``radius``.
