@@ -227,24 +227,18 @@ def test_numbers_table_has_lines_lyapunov_delay_in_ms_and_the_file_metadata(tmp_
 
 def test_fields_a_later_pipeline_adds_are_shown(case, tmp_path):
     """A noise level on the Analysis is marked on the decisive panel and listed in the
-    table; an evidence table on the verdict is rendered; neither is required."""
+    table in words, as is a thinned embedding; an evidence table on the verdict is
+    rendered."""
     series, analysis = case
-    Extended = dataclasses.make_dataclass(
-        "Extended", [("noise_level", float, 0.0), ("stride", int, 1)], bases=(type(analysis),),
-        frozen=True,
-    )  # fmt: skip
-    added = {"noise_level": 0.02, "stride": 3}
-    fields = {
-        f.name: getattr(analysis, f.name)
-        for f in dataclasses.fields(analysis)
-        if f.name not in added  # the pipeline may already carry them
-    }
-    extended = Extended(**fields, **added)
+    noise = dataclasses.replace(analysis.noise, sigma=0.02, uncertainty=0.001)
+    extended = replace(analysis, noise_level=0.02, noise=noise, stride=3)
     ax = figures.local_slopes_panel(extended, series).axes[0]
-    (noise,) = [line for line in ax.lines if line.get_label() == "noise level"]
-    assert noise.get_xdata()[0] == pytest.approx(0.02)
+    (line,) = [line for line in ax.lines if line.get_label() == "noise level"]
+    assert line.get_xdata()[0] == pytest.approx(0.02)
     rows = dict(report.numbers_table(extended, series))
-    assert rows["noise level"] == "0.02" and rows["stride"] == "3"
+    assert rows["noise level"].startswith("0.0200 ± 0.0010")
+    assert "of the signal's standard deviation" in rows["noise level"]
+    assert rows["delay vectors from"].startswith("one sample in 3")
     Evidence = collections.namedtuple("Evidence", "name supports strength value detail")
     verdict = types.SimpleNamespace(
         label="chaotic", reasons=analysis.verdict.reasons,

@@ -453,6 +453,8 @@ def numbers_table(analysis, series: Series | None = None) -> list[tuple[str, str
         if period is not None:
             text += f"; the points repeat with period {period.p}"
         rows.append(("record kind", text))
+    rows.extend(_record_rows(analysis, unit, rate))
+    rows.extend(_cross_check_rows(analysis))
     rows.extend(_new_fields(analysis))
     rows.append(("time taken", f"{_total_time(analysis):.2f} s (the analysis)"))
     return rows
@@ -463,8 +465,80 @@ def numbers_table(analysis, series: Series | None = None) -> list[tuple[str, str
 # as it is, so the report never hides a number the analysis computed
 _SHOWN = {
     "n_samples", "sampling_rate", "config", "delay", "correlation", "dimension", "spectrum",
-    "surrogates", "verdict", "warnings", "timings", "lyapunov", "kind",
+    "surrogates", "verdict", "warnings", "timings", "lyapunov", "kind", "takens", "entropy",
+    "recurrence", "embedding", "stationarity", "parts", "noise", "noise_level", "signal_std",
+    "stride", "noise_reduction",
 }  # fmt: skip
+
+
+def _record_rows(analysis, unit: str, rate: float | None) -> list[tuple[str, str]]:
+    """Noise level, thinning, Cao's E2, stationarity and noise reduction, in words."""
+    rows = []
+    noise, std = getattr(analysis, "noise", None), getattr(analysis, "signal_std", None)
+    if noise is not None:
+        if noise.sigma is not None:
+            text = f"{with_uncertainty(noise.sigma, noise.uncertainty, unit)}"
+            if std:
+                text += f" ({percent(noise.sigma / std)} of the signal's standard deviation)"
+            rows.append(("noise level", text + "; the slopes grow with m below it"))
+        elif noise.resolved is not None:
+            rows.append((
+                "noise level",
+                f"below the smallest radius resolved, r = {number(noise.resolved)} {unit}",
+            ))  # fmt: skip
+    stride = int(getattr(analysis, "stride", 1) or 1)
+    if stride > 1:
+        text = f"one sample in {stride} (the record is oversampled for its delay)"
+        if rate:
+            text += f", an effective rate of {number(rate / stride)} Hz"
+        rows.append(("delay vectors from", text))
+    cao = getattr(analysis, "embedding", None)
+    if cao is not None and getattr(cao, "e2_deviation", None) is not None:
+        rows.append((
+            "Cao's E1 / E2",
+            f"embedding dimension {cao.embedding_dimension or 'not reached'}; max |1 - E2| = "
+            f"{number(cao.e2_deviation, 2)} (near 0 for noise)",
+        ))  # fmt: skip
+    test = getattr(analysis, "stationarity", None)
+    if test is not None and test.p_value is not None:
+        state = "non-stationary" if test.flagged else "no sign of non-stationarity"
+        rows.append((
+            "stationarity",
+            f"{state}: p = {number(test.p_value, 2)} over {test.n_segments} segments "
+            "(cross-prediction errors, Schreiber 1997)",
+        ))  # fmt: skip
+    reduction = getattr(analysis, "noise_reduction", None)
+    if reduction is not None:
+        rows.append((
+            "noise reduction",
+            f"{reduction.method}: noise level {number(reduction.noise_before, 2)} before, "
+            f"{number(reduction.noise_after, 2)} after; correction rms "
+            f"{number(reduction.correction_rms)} {unit}",
+        ))  # fmt: skip
+    return rows
+
+
+def _cross_check_rows(analysis) -> list[tuple[str, str]]:
+    """Takens-Theiler D2, K2 and the RQA measures, beside the slope fit (issue 15)."""
+    rows = []
+    takens = getattr(analysis, "takens", None)
+    if takens is not None and takens.value is not None:
+        rows.append((
+            "D2, Takens-Theiler (maximum likelihood)",
+            with_uncertainty(takens.value, takens.uncertainty) + ", same scaling region",
+        ))  # fmt: skip
+    k2 = getattr(analysis, "entropy", None)
+    if k2 is not None and k2.value is not None:
+        rows.append(("K2 entropy", with_uncertainty(k2.value, k2.uncertainty, k2.unit)))
+    rqa = getattr(analysis, "recurrence", None)
+    if rqa is not None:
+        rows.append((
+            "recurrence quantification",
+            f"DET {number(rqa.determinism, 2)}, LAM {number(rqa.laminarity, 2)}, mean diagonal "
+            f"line {number(rqa.mean_diagonal_line, 2)} at {percent(rqa.recurrence_rate)} "
+            "recurrence rate (the recurrence panel's window)",
+        ))  # fmt: skip
+    return rows
 
 
 def _new_fields(analysis) -> list[tuple[str, str]]:
