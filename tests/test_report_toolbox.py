@@ -13,7 +13,7 @@ import pytest
 from chaosmeas.analysis import AnalysisConfig, analyse, figures
 from chaosmeas.analysis.embedding_dimension import cao, false_nearest_neighbours
 from chaosmeas.analysis.format import number
-from chaosmeas.analysis.recurrence import recurrence_radius
+from chaosmeas.analysis.recurrence import STANDARD_RATE, STANDARD_WINDOW, recurrence_radius
 from chaosmeas.analysis.report import write_report
 from chaosmeas.datasets.reference_systems import henon
 from chaosmeas.io import Series
@@ -110,9 +110,11 @@ def test_recurrence_panel_states_radius_and_window(case):
     m = analysis.dimension.embedding_dimension or 3
     T = analysis.delay.samples
     n_vectors = len(series) - (m - 1) * T
-    shown = figures.RECURRENCE_WINDOW
+    shown = STANDARD_WINDOW
     window = series.values[: shown + (m - 1) * T]
-    radius, _ = recurrence_radius(window, figures.RECURRENCE_RATE, m, T)
+    radius, _ = recurrence_radius(window, STANDARD_RATE, m, T)
+    # the picture is the one whose RQA the analysis (and its JSON) gives: same radius
+    assert analysis.recurrence.radius == pytest.approx(radius, rel=1e-12)
     title = ax.get_title()
     assert f"ε = {number(radius)} µm (5.0% recurrence rate), m = {m}, T = {T}" in title
     assert f"window: the first {shown} of {n_vectors} delay vectors (0-1 s)" in title
@@ -123,7 +125,7 @@ def test_recurrence_panel_states_radius_and_window(case):
     np.testing.assert_array_equal(pixels, pixels.T)
     assert np.all(np.diag(pixels) == 1.0)
     off = pixels[~np.eye(shown, dtype=bool)]
-    assert off.mean() == pytest.approx(figures.RECURRENCE_RATE, abs=0.005)
+    assert off.mean() == pytest.approx(STANDARD_RATE, abs=0.005)
 
 
 def test_recurrence_panel_of_a_short_record_shows_it_all_in_samples(case):

@@ -33,7 +33,12 @@ from chaosmeas.analysis.format import (
     unit_label,
     with_uncertainty,
 )
-from chaosmeas.analysis.recurrence import STANDARD_RATE, STANDARD_WINDOW
+from chaosmeas.analysis.recurrence import (
+    STANDARD_RATE,
+    STANDARD_WINDOW,
+    standard_dimension,
+    standard_window,
+)
 from chaosmeas.io import Series
 
 __all__ = ["DECISIVE_SIZE", "DPI", "PANELS", "PANEL_SIZE", "Panel", "draw", "time_scale"]
@@ -373,42 +378,33 @@ def embedding_dimension_panel(analysis, series: Series):
     return figure
 
 
-# the recurrence panel's threshold (a fixed recurrence rate) and window (delay vectors):
-# the analysis' standard ones, whose RQA measures the JSON gives
-RECURRENCE_RATE = STANDARD_RATE
-RECURRENCE_WINDOW = STANDARD_WINDOW
-
-
-def _recurrence_dimension(analysis) -> int:
-    """The m of the recurrence plot: where D2 saturated, else Cao's, else 3."""
-    for owner in (analysis.dimension, getattr(analysis, "embedding", None)):
-        m = getattr(owner, "embedding_dimension", None)
-        if m is not None:
-            return int(m)
-    return 3
-
-
 def recurrence_panel(analysis, series: Series):
     """The recurrence plot (Eckmann, Kamphorst & Ruelle 1987; Marwan et al., Phys. Rep. 438,
-    237 (2007)) of the record's delay vectors (m where D2 saturated, the analysis' delay T)
-    over a stated window, the first :data:`RECURRENCE_WINDOW` vectors, thresholded at the
-    radius of a fixed :data:`RECURRENCE_RATE` within that window; None when the record is
-    too short for a picture."""
+    237 (2007)) of the standard window of the analysis' delay vectors
+    (:func:`chaosmeas.analysis.recurrence.standard_window`, on the same thinned record,
+    delay and m as its RQA in the JSON, at the radius that RQA found for a
+    :data:`~chaosmeas.analysis.recurrence.STANDARD_RATE` recurrence rate); None when the
+    record is too short or constant there."""
     from chaosmeas.analysis.recurrence import plot_recurrence, recurrence_image
 
     if series is None:
         return None
-    m, delay = _recurrence_dimension(analysis), max(1, int(analysis.delay.samples))
-    x = np.asarray(series.values, dtype=float)
-    n_vectors = x.size - (m - 1) * delay
-    shown = min(n_vectors, RECURRENCE_WINDOW)
-    if shown < 10 or np.ptp(x) == 0.0:
+    stride = int(getattr(analysis, "stride", 1) or 1)
+    x = np.asarray(series.values, dtype=float)[::stride]
+    delay = max(1, round(int(analysis.delay.samples) / stride))
+    cao = getattr(analysis, "embedding", None)
+    m = standard_dimension(
+        analysis.dimension.embedding_dimension, getattr(cao, "embedding_dimension", None)
+    )
+    window = standard_window(x, m, delay)
+    if window is None:
         return None
-    window = x[: shown + (m - 1) * delay]  # the radius is measured on what is shown
-    picture = recurrence_image(window, m, delay, recurrence_rate=RECURRENCE_RATE,
-                               max_points=RECURRENCE_WINDOW)  # fmt: skip
+    n_vectors, shown = x.size - (m - 1) * delay, window.size - (m - 1) * delay
+    rqa = getattr(analysis, "recurrence", None)  # its radius: no second distance quantile
+    threshold = {"radius": rqa.radius} if rqa is not None else {"recurrence_rate": STANDARD_RATE}
+    picture = recurrence_image(window, m, delay, max_points=STANDARD_WINDOW, **threshold)
     figure, ax = _figure()
-    rate = series.sampling_rate
+    rate = series.sampling_rate and series.sampling_rate / stride
     if rate:
         factor, unit = time_scale(shown / rate)
         plot_recurrence(picture, ax, sampling_rate=rate / factor)
@@ -419,7 +415,7 @@ def recurrence_panel(analysis, series: Series):
         ax.set(xlabel="vector index i [samples]", ylabel="vector index j [samples]")
         span = f"samples 0-{shown}"
     ax.set_title(
-        f"ε = {number(picture.radius)} {_unit(series)} ({percent(RECURRENCE_RATE)} "
+        f"ε = {number(picture.radius)} {_unit(series)} ({percent(STANDARD_RATE)} "
         f"recurrence rate), m = {m}, T = {delay}\nwindow: the first {shown} of {n_vectors} "
         f"delay vectors ({span})", fontsize=8,
     )  # fmt: skip

@@ -45,6 +45,8 @@ from chaosmeas.analysis.recurrence import (
     STANDARD_WINDOW,
     RecurrenceQuantification,
     recurrence_quantification,
+    standard_dimension,
+    standard_window,
 )
 from chaosmeas.analysis.spectrum import Spectrum, power_spectrum
 from chaosmeas.analysis.stationarity import StationarityTest, stationarity_test
@@ -574,7 +576,7 @@ def analyse(
 
     # 5a''. cross-checks beside the slope fit: Takens-Theiler D2, K2, RQA (issue 15)
     start = time.perf_counter()
-    takens, entropy, rqa = _cross_checks(cs, dimension, record, tau_e, theiler_e, rate_e, warnings)
+    takens, entropy, rqa = _cross_checks(cs, dimension, embedding, record, tau_e, rate_e, warnings)
     tick("cross_checks", start)
 
     # 5b. surrogates, when they can change the verdict
@@ -687,11 +689,11 @@ def _split_parts(x, rate, config, test: StationarityTest) -> tuple:
     return tuple(parts)
 
 
-def _cross_checks(cs, dimension, record, tau, theiler, rate, warnings):
+def _cross_checks(cs, dimension, cao, record, tau, rate, warnings):
     """Takens-Theiler D2 and K2 over the slope fit's scaling region (none without one),
-    and the RQA of the first :data:`~chaosmeas.analysis.recurrence.STANDARD_WINDOW` delay
-    vectors at a :data:`~chaosmeas.analysis.recurrence.STANDARD_RATE` recurrence rate in the
-    embedding where D2 saturated (else m = 3)."""
+    and the RQA (main diagonal left out) of the standard recurrence window
+    (:func:`~chaosmeas.analysis.recurrence.standard_window`: the report's recurrence
+    picture) at a :data:`~chaosmeas.analysis.recurrence.STANDARD_RATE` recurrence rate."""
     takens = entropy = rqa = None
     region = dimension.scaling_region
     try:
@@ -699,12 +701,12 @@ def _cross_checks(cs, dimension, record, tau, theiler, rate, warnings):
             with np.errstate(all="ignore"):
                 takens = takens_theiler(cs, scaling_region=region)
                 entropy = correlation_entropy(cs, rate, scaling_region=region)
-        m = int(dimension.embedding_dimension or 3)
-        window = record[: STANDARD_WINDOW + (m - 1) * tau]
-        if window.size - (m - 1) * tau >= 10 and np.ptp(window) > 0:
-            rqa = recurrence_quantification(
-                window, m, tau, recurrence_rate=STANDARD_RATE, theiler=theiler
-            )
+        m = standard_dimension(
+            dimension.embedding_dimension, getattr(cao, "embedding_dimension", None)
+        )
+        window = standard_window(record, m, tau)
+        if window is not None:
+            rqa = recurrence_quantification(window, m, tau, recurrence_rate=STANDARD_RATE)
     except InputError as exc:
         warnings.append(f"a cross-check (Takens-Theiler, K2 or RQA) was not computed: {exc}")
     return takens, entropy, rqa

@@ -60,6 +60,26 @@ STANDARD_RATE = 0.05
 STANDARD_WINDOW = 1000
 
 
+def standard_dimension(*candidates: int | None) -> int:
+    """The m of the standard recurrence picture: the first of ``candidates`` given (the
+    pipeline passes D2's saturation m, then Cao's), else 3."""
+    for m in candidates:
+        if m is not None:
+            return int(m)
+    return 3
+
+
+def standard_window(x: np.ndarray, dimension: int, delay: int) -> np.ndarray | None:
+    """The samples of the first :data:`STANDARD_WINDOW` delay vectors of ``x`` (None when
+    there are fewer than 10 of them or ``x`` is constant there): the one window whose
+    picture the report draws and whose RQA measures the JSON gives."""
+    n_vectors = min(x.size - (dimension - 1) * delay, STANDARD_WINDOW)
+    if n_vectors < 10:
+        return None
+    window = x[: n_vectors + (dimension - 1) * delay]
+    return window if np.ptp(window) > 0 else None
+
+
 @dataclass(frozen=True)
 class RecurrenceQuantification:
     """RQA measures of Marwan et al. (2007) at the threshold ``radius``.
