@@ -4,13 +4,16 @@ segments and numbers; stationary records are flagged at no more than the nominal
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from chaosmeas.analysis import stationarity as st
+from chaosmeas.analysis.figures import stationarity_panel
 from chaosmeas.datasets import reference_systems as rs
 from chaosmeas.errors import InputError
+from chaosmeas.io import Series
 
 
 def henon_ramp(n: int, a0: float, a1: float, seed: int) -> np.ndarray:
@@ -143,23 +146,29 @@ def test_long_records_use_subsamples_of_each_segment():
 
 
 def test_a_short_record_is_reported_untested_and_a_bad_request_refused():
-    result = st.stationarity_test(rs.white_noise(300, seed=0), 3, 1)
+    x_short = rs.white_noise(300, seed=0)
+    result = st.stationarity_test(x_short, 3, 1)
     assert result.p_value is None and result.stationary is None and not result.flagged
     assert "too few" in result.describe()
-    assert st.plot_stationarity(result) is None
+    assert stationarity_panel(SimpleNamespace(stationarity=result), Series(x_short)) is None
     with pytest.raises(InputError, match="too few"):
         st.stationarity_test(rs.white_noise(300, seed=0), 3, 1, n_segments=40)
     with pytest.raises(InputError, match="NaN"):
         st.stationarity_test(np.array([1.0, np.nan] * 500))
 
 
-def test_the_panel_shows_segments_and_the_matrix():
+def test_the_panel_shows_each_segment_in_time_and_units():
     x = np.random.default_rng(0).normal(size=3000)
     x[1500:] += 2.0
     result = st.stationarity_test(x, 2, 1, seed=0)
-    fig = st.plot_stationarity(result, time_scale=1e-3, unit="m/s")
-    assert fig is not None and len(fig.axes) == 3  # segments, matrix, colour bar
-    assert "non-stationary" in fig.axes[0].get_title()
+    fig = stationarity_panel(SimpleNamespace(stationarity=result), Series(x, 1000.0, "m/s"))
+    ax = fig.axes[0]
+    assert "non-stationary" in ax.get_title()
+    assert ax.get_xlabel() == "t [s]" and "[m/s]" in ax.get_ylabel()
+    (bars,) = [c for c in ax.containers if c.get_label() == "segment mean ± std"]
+    points = bars.lines[0]
+    assert points.get_xdata().size == result.n_segments
+    np.testing.assert_allclose(points.get_ydata(), result.segment_mean)
 
 
 def test_the_pipeline_warns_and_withholds_the_verdict_when_the_parts_disagree():
@@ -188,9 +197,6 @@ def test_the_pipeline_warns_and_withholds_the_verdict_when_the_parts_disagree():
 
     # the report's stationarity panel: drawn for a tested record, the split marked only
     # when it is flagged
-    from chaosmeas.analysis.figures import stationarity_panel
-    from chaosmeas.io import Series
-
     record = Series(values=np.zeros(8000), sampling_rate=None, unit=None)
     flagged = stationarity_panel(drifting, record)
     assert flagged is not None and "non-stationary" in flagged.axes[0].get_title()

@@ -49,7 +49,8 @@ in how nearby states evolve.
 The result also names the split that separates the record best (segments 1..k against
 k+1..S, the largest between-group minus within-group dissimilarity, the energy statistic
 of Székely & Rizzo) and each segment's mean, standard deviation and dissimilarity to the
-others: the segment-by-segment statistic for a report panel (:func:`plot_stationarity`).
+others: the segment-by-segment statistic for the report's panel
+(:func:`chaosmeas.analysis.figures.stationarity_panel`).
 """
 
 from __future__ import annotations
@@ -66,7 +67,6 @@ __all__ = [
     "MAX_SEGMENTS",
     "MIN_SEGMENTS",
     "StationarityTest",
-    "plot_stationarity",
     "segment_bounds",
     "stationarity_test",
 ]
@@ -325,37 +325,3 @@ def _best_split(dissimilarity: np.ndarray) -> tuple[int, float, float]:
         if score > best[0]:
             best = (score, k, between, within)
     return best[1], best[2], best[3]
-
-
-def plot_stationarity(result: StationarityTest, *, time_scale: float = 1.0, unit: str = ""):
-    """The segment-by-segment panel: (left) each segment's mean +- standard deviation
-    against its centre in time, the best split marked, (right) the dissimilarity matrix.
-    ``time_scale`` converts samples to the time axis (1 / sampling rate). Returns a
-    matplotlib Figure (Agg canvas, no pyplot state) or None when the record was untested.
-    """
-    if result.p_value is None:
-        return None
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(8.0, 3.6))
-    FigureCanvasAgg(fig)
-    left, right = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.6, 1.0]})
-    centre = result.bounds.mean(axis=1) * time_scale
-    left.errorbar(centre, result.segment_mean, yerr=result.segment_std, fmt="o", capsize=3)
-    split_at = 0.5 * (result.bounds[result.split - 1, 1] + result.bounds[result.split, 0])
-    left.axvline(split_at * time_scale, color="C3", ls="--", label="best split")
-    left.set_xlabel("time" if time_scale != 1.0 else "sample")
-    left.set_ylabel(f"segment mean +- std{f' [{unit}]' if unit else ''}")
-    state = "non-stationary" if result.flagged else "stationary"
-    left.set_title(f"{state}: p = {result.p_value:.3g}", fontsize=10)
-    left.legend(fontsize=8)
-    image = right.imshow(result.dissimilarity, cmap="viridis", origin="lower")
-    ticks = np.arange(result.n_segments)
-    right.set_xticks(ticks, [str(t + 1) for t in ticks], fontsize=7)
-    right.set_yticks(ticks, [str(t + 1) for t in ticks], fontsize=7)
-    right.set_xlabel("segment")
-    right.set_title("excess cross-prediction error", fontsize=10)
-    fig.colorbar(image, ax=right, shrink=0.8)
-    fig.tight_layout()
-    return fig
