@@ -308,4 +308,4 @@ def test_kind_and_stationarity_options_reach_the_analysis(files, tmp_path, capsy
     data = json.loads(path.read_text())
     assert data["kind"]["kind"] == "map" and data["kind"]["source"] == "given"
     assert data["delay"]["samples"] == 1
-    assert data["stationarity"] is None or not data["stationarity"].get("tested", False)
+    assert data["stationarity"] == {"tested": False, "reason": "not run"}
