@@ -37,14 +37,8 @@ def case():
 
 
 def with_embedding(analysis, embedding):
-    """The analysis as a pipeline that adds ``embedding`` would return it."""
-    if any(f.name == "embedding" for f in dataclasses.fields(analysis)):
-        return dataclasses.replace(analysis, embedding=embedding)
-    Extended = dataclasses.make_dataclass(
-        "Extended", [("embedding", object, None)], bases=(type(analysis),), frozen=True
-    )
-    fields = {f.name: getattr(analysis, f.name) for f in dataclasses.fields(analysis)}
-    return Extended(**fields, embedding=embedding)
+    """The analysis with ``embedding`` in place of the pipeline's own Cao result."""
+    return dataclasses.replace(analysis, embedding=embedding)
 
 
 def by_label(ax, start: str):
