@@ -202,16 +202,8 @@ def test_surrogates_not_run_say_why(case):
     )
 
 
-def test_numbers_table_has_lines_lyapunov_delay_in_ms_and_the_file_metadata(tmp_path):
-    rate = 1000.0
-    t = np.arange(4000) / rate
-    x = 40.0 * np.sin(2 * np.pi * 32.0 * t) + 10.0 * np.sin(2 * np.pi * 64.0 * t)
-    x += np.random.default_rng(0).normal(0.0, 0.4, t.size)
-    path = tmp_path / "beam.csv"
-    path.write_text("# instrument: vibrometer 7\ntime_s,displacement_um\n"
-                    + "".join(f"{a:.4f},{b:.6f}\n" for a, b in zip(t, x)))  # fmt: skip
-    series = read_series(path)
-    analysis = analyse(series.values, series.sampling_rate, AnalysisConfig(max_dim=4))
+def test_numbers_table_has_lines_lyapunov_delay_in_ms_and_the_file_metadata(beam_page):
+    series, analysis, html = beam_page
     rows = dict(report.numbers_table(analysis, series))
     assert rows["unit of the signal"] == "µm"
     # 4000 samples in four Welch segments: 1 Hz bins, so whole hertz
@@ -219,10 +211,10 @@ def test_numbers_table_has_lines_lyapunov_delay_in_ms_and_the_file_metadata(tmp_
     T = analysis.delay.samples
     assert rows["delay T"].startswith(f"{T} samples = {T:g} ms")
     assert "largest Lyapunov exponent λ1" in rows
-    html = (write_report(analysis, series, tmp_path / "r") / "report.html").read_text()
     assert "<th>instrument</th><td>vibrometer 7</td>" in html
     assert "spectrum consists of lines" in html  # the card's sentence: a regular verdict
-    assert "surrogates.png" not in {p.name for p in (tmp_path / "r").iterdir()}
+    # panels carry their name as id: the spectrum is shown, no surrogate panel (not run)
+    assert 'id="spectrum"' in html and 'id="surrogates"' not in html
 
 
 def test_fields_a_later_pipeline_adds_are_shown(case, tmp_path):
