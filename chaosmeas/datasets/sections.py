@@ -37,10 +37,11 @@ from pathlib import Path
 import numpy as np
 
 from chaosmeas._files import atomic_write
-from chaosmeas.analysis.kind import KIND_KEY, repeating_period
+from chaosmeas.analysis.kind import repeating_period
 from chaosmeas.analysis.pipeline import AnalysisConfig, analyse
 from chaosmeas.datasets import synth
 from chaosmeas.errors import InputError
+from chaosmeas.io.write import csv_text
 from chaosmeas.sim.engine import IntegratorOptions, simulate
 from chaosmeas.sim.sweep import section_points
 
@@ -112,17 +113,11 @@ def file_name(name: str) -> str:
 
 
 def csv_bytes(values: np.ndarray, header: dict) -> bytes:
-    """``# key: value`` comment lines (``chaosmeas-kind: map`` first), then ``n,x1``: the section
-    index and the value, 12 significant digits (section points of a slowly contracting
-    orbit differ in the 7th)."""
-    out = io.StringIO()
-    out.write(f"# {KIND_KEY}: map\n")
-    for key, value in header.items():
-        out.write(f"# {key}: {value}\n")
-    out.write(f"n,{COORDINATE}\n")
-    for i, value in enumerate(values):
-        out.write(f"{i},{value:.12g}\n")
-    return out.getvalue().encode()
+    """The section file: ``# chaosmeas-kind: map``, ``# key: value`` lines, then ``n,x1``
+    (the section index and the value in the shortest round-trip form), written by the one
+    CSV writer, :func:`chaosmeas.io.write.csv_text`."""
+    rows = [(i, float(v)) for i, v in enumerate(np.asarray(values, dtype=float))]
+    return csv_text(["n", COORDINATE], rows, header, kind="map").encode()
 
 
 @dataclass(frozen=True)
