@@ -223,7 +223,7 @@ def test_fields_a_later_pipeline_adds_are_shown(case, tmp_path):
     rendered."""
     series, analysis = case
     noise = dataclasses.replace(analysis.noise, sigma=0.02, uncertainty=0.001)
-    extended = replace(analysis, noise_level=0.02, noise=noise, stride=3)
+    extended = replace(analysis, noise=noise, stride=3)
     ax = figures.local_slopes_panel(extended, series).axes[0]
     (line,) = [line for line in ax.lines if line.get_label() == "noise level"]
     assert line.get_xdata()[0] == pytest.approx(0.02)

@@ -164,11 +164,15 @@ class Analysis:
     # (label, D2, uncertainty, first sample, stop sample) of the two parts of a flagged record
     parts: tuple[tuple, ...] = ()
     stride: int = 1
-    # observational noise std in signal units (None: below the smallest radius resolved,
-    # ``noise.resolved``); the two-region picture, :func:`~chaosmeas.analysis.dimension.noise_level`
-    noise_level: float | None = None
+    # the two-region picture, :func:`~chaosmeas.analysis.dimension.noise_level`
     noise: NoiseLevel | None = None
     signal_std: float | None = None
+
+    @property
+    def noise_level(self) -> float | None:
+        """Observational noise std in signal units (None: below the smallest radius
+        resolved, ``noise.resolved``, or not estimated)."""
+        return None if self.noise is None else self.noise.sigma
 
     def _repr_html_(self) -> str:  # Jupyter: the verdict card and the decisive panel
         from chaosmeas.analysis.report import notebook_html
@@ -665,7 +669,6 @@ def analyse(
         recurrence=rqa,
         parts=parts,
         stride=stride,
-        noise_level=noise.sigma,
         noise=noise,
         signal_std=signal_std,
     )

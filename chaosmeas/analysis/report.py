@@ -466,7 +466,7 @@ def numbers_table(analysis, series: Series | None = None) -> list[tuple[str, str
 _SHOWN = {
     "n_samples", "sampling_rate", "config", "delay", "correlation", "dimension", "spectrum",
     "surrogates", "verdict", "warnings", "timings", "lyapunov", "kind", "takens", "entropy",
-    "recurrence", "embedding", "stationarity", "parts", "noise", "noise_level", "signal_std",
+    "recurrence", "embedding", "stationarity", "parts", "noise", "signal_std",
     "stride", "noise_reduction",
 }  # fmt: skip
 
