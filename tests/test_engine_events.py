@@ -1,27 +1,36 @@
-"""Event location on the dense output (chaosmeas.sim.engine): the slip contacts' quartic.
+"""Event location on the dense output (chaosmeas.sim.engine): the slip contacts' quartic
+and the stuck contacts' reactions.
 
 A slip contact's event function s (G p - w_belt) is linear in the state, so on the
 Dormand-Prince dense output it is a quartic in theta; the engine decides crossings and
-grazing touches from it exactly. These tests compare that decision with brute force.
+grazing touches from it exactly. A stuck contact's reaction is bounded along the step
+(its second derivative) and its first crossing of the static bound located on that
+bound. These tests compare both decisions with brute force.
 """
+
+import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
+from oracles import stick_reactions
 
 from chaosmeas.sim.dynamics import (
     contact_reactions,
     contact_slip_velocity,
     kernel_model,
+    new_phase,
     phase_operator,
     reaction_operator,
     rhs,
     stuck_mask,
+    update_phase,
 )
-from chaosmeas.sim.events import event_functions, new_scratch, quartic, slip_event, stuck_release
-from chaosmeas.sim.models.friction import PAPER_LAW_II, LawI
-from chaosmeas.sim.models.paper import model_b, violin_model
+from chaosmeas.sim.events import first_stuck_release, new_scratch, quartic, slip_event
+from chaosmeas.sim.models.continuous import beam_c
+from chaosmeas.sim.models.friction import PAPER_LAW_II
+from chaosmeas.sim.models.paper import model_b
 
 TOL_THETA = 1e-12
 
@@ -141,46 +150,175 @@ def _mu_branch(speed):
     return (law.mu0 - law.mu1) / (1.0 + law.lam * speed) + law.mu1 + law.alpha * speed**2
 
 
-@pytest.mark.parametrize("excess", [1e-9, -1e-9])
-def test_stuck_reaction_that_exceeds_the_bound_between_samples_is_released(excess):
-    """Stuck block (violin model) whose reaction, along a step's dense output, rises to a
-    peak of bound (1 + excess) between the samples at theta = 1/4 and 1/2 and falls back:
-    every sample is inside the bound, yet by eq. (4) an excursion beyond it releases the
-    block at the first crossing (excess > 0); a peak just inside stays stuck."""
-    model = violin_model(1.3, 10.0, 1.0, LawI(0.4, 0.23))
+# ---- stuck contacts: the first release on the dense output ---------------------------------
+
+RELEASE_TOL = 1e-13  # event tolerance (model time) of the release tests
+
+
+def _dense_states(rc, theta):
+    """States on the dense output (nested CONTD5 form) at the thetas, shape (N, m)."""
+    theta = np.asarray(theta, dtype=np.float64)[:, None]
+    t1 = 1.0 - theta
+    return rc[0] + theta * (rc[1] + t1 * (rc[2] + theta * (rc[3] + t1 * rc[4])))
+
+
+def _first_release(model, modes, j, rc, t, h, theta_limit=1.0):
+    """theta of the engine's first release (2.0 if none) and the contact it names."""
     mdl = kernel_model(model)
-    w, bound = model.belt_velocity, model.static_bound[0]
-    modes = np.array([0])
+    modes = np.asarray(modes, dtype=np.int64)
+    phase = new_phase(model.n_dof, model.n_contacts)
+    update_phase(mdl, phase, modes, stuck_mask(modes))
+    work = new_scratch(model.n_dof, model.n_contacts, rc.shape[0])
+    return first_stuck_release(mdl, phase, modes, rc, t, h, theta_limit, RELEASE_TOL, work)
 
-    def reaction(x1):
-        return contact_reactions(model, 0.0, [x1, w], modes)[0]
 
-    slope = reaction(1.0) - reaction(0.0)  # the reaction is affine in x1
-    x1_bound = (bound - reaction(0.0)) / slope
-    x1_peak = x1_bound + excess * bound / slope
-    # dense output x1(theta) = r0 + r2 (0.75 theta - theta^2): peak at theta = 0.375
-    r2 = 1e-3 * np.sign(slope)
-    rc = np.zeros((5, 2))
-    rc[0] = [x1_peak - 0.140625 * r2, w]
-    # CONTD5 rows with r3 = r4 = 0: y = r0 + theta r1 + theta (1 - theta) r2
-    rc[1, 0] = -0.25 * r2
-    rc[2, 0] = r2
-    h, n_samples = 0.1, 4
-    work = new_scratch(1, 1)
-    f, z, lam = np.empty(1), np.empty(1), np.empty(1)
-    samples = work.samples
-    assert samples.shape == (n_samples + 1, 1)
-    for s in range(n_samples + 1):
-        theta = s / n_samples
-        t1 = 1 - theta
-        y = rc[0] + theta * (rc[1] + t1 * rc[2])
-        event_functions(mdl, theta * h, y, modes, 1, f, z, lam, samples[s])
-    assert np.all(samples > 0.0)  # the samples alone see no release
-    theta = stuck_release(mdl, rc, 0.0, h, modes, 1, 0, 1e-13, work)
-    if excess < 0:
-        assert theta == 2.0
-    else:
-        # first root of r2 (0.75 theta - theta^2) = x1_bound - r0
-        c = (x1_bound - rc[0, 0]) / r2
-        expected = (0.75 - np.sqrt(0.75**2 - 4 * c)) / 2
-        assert theta == pytest.approx(expected, abs=1e-9)
+def _gap_on_grid(model, modes, j, rc, t, h, theta):
+    """Oracle event function mu0 F_N - |lambda_j| of the stuck contact along the step."""
+    lam = stick_reactions(model, t + theta * h, _dense_states(rc, theta), modes)[:, j]
+    return model.static_bound[j] - np.abs(lam)
+
+
+def _forced_model_b():
+    """Model B with both masses driven, u cos(eta t): the reaction has a forcing term."""
+    model = model_b(1.0, 20.0, 20.0, 2.0, 2.5, 1.0, 0.1, 1.0, PAPER_LAW_II)
+    return dataclasses.replace(model, forcing=np.array([3.0, -2.0]), eta=2.3)
+
+
+RELEASE_CASES = {
+    # name: (model, modes, stuck contact); slipping contacts keep |v_r| >= 0.3 on the step
+    "B, mass 2 stuck": (model_b(1.0, 20.0, 20.0, 2.0, 2.5, 1.0, 0.1, 1.0, PAPER_LAW_II),
+                        (-1, 0), 1),
+    "B, mass 1 stuck": (model_b(1.0, 20.0, 20.0, 2.0, 2.5, 1.0, 0.1, 1.0, PAPER_LAW_II),
+                        (0, 1), 0),
+    "B forced": (_forced_model_b(), (-1, 0), 1),
+    "beam C": (beam_c(35.0, 0.014), (0,), 0),
+}  # fmt: skip
+
+
+def _release_problem(case, seed, excess, wiggle, h):
+    """Dense-output rows whose stuck reaction peaks at (1 + excess) times the static bound
+    (on a grid) somewhere in the step, for a case of RELEASE_CASES."""
+    model, modes, j = RELEASE_CASES[case]
+    rng = np.random.default_rng(seed)
+    m = model.n_state
+    rc = np.zeros((5, m))
+    scale = np.abs(model.static_bound[j]) / max(np.abs(model.stiffness).max(), 1.0)
+    rc[0] = rng.normal(size=m) * scale
+    rc[1:] = rng.normal(size=(4, m)) * scale * np.array([[1.0], [wiggle], [wiggle], [wiggle]])
+    w = model.belt_velocity
+    for i, s in enumerate(modes):
+        col = 2 * int(np.flatnonzero(model.contacts[i])[0]) + 1
+        if s == 0:
+            rc[0, col], rc[1:, col] = w, 0.0  # held at belt speed
+        elif model.contacts[i, col // 2] == 1.0:
+            # a unit contact row (model B): slip speed |v_r| in [0.3, 0.7] on the step
+            rc[0, col] = w + s * 0.5
+            rc[1:, col] = rng.uniform(-0.05, 0.05, size=4)
+    # shift a position the reaction depends on, so that its peak meets the target
+    theta = np.linspace(0.0, 1.0, 4001)
+    lam = stick_reactions(model, 0.0 + theta * h, _dense_states(rc, theta), modes)[:, j]
+    per_unit = []
+    for c in range(0, m, 2):
+        shifted = rc.copy()
+        shifted[0, c] += 1.0
+        moved = stick_reactions(model, theta[:1] * h, _dense_states(shifted, theta[:1]), modes)
+        per_unit.append(moved[0, j] - lam[0])
+    c = int(np.argmax(np.abs(per_unit)))
+    side = 1.0 if rng.random() < 0.5 else -1.0
+    peak = lam.max() if side > 0 else lam.min()
+    rc[0, 2 * c] += (side * model.static_bound[j] * (1.0 + excess) - peak) / per_unit[c]
+    return model, modes, j, rc
+
+
+GRID = 50_001  # brute-force grid of the release tests
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.sampled_from(sorted(RELEASE_CASES)),
+    st.integers(0, 2**32 - 1),
+    st.floats(-0.02, 0.02),
+    st.floats(0.0, 3.0),
+    st.floats(0.01, 0.3),
+    st.floats(0.0, 100.0),
+)
+@example("B, mass 1 stuck", 0, 0.0, 0.0, 0.25, 0.0)  # touches the bound at theta = 1
+def test_first_release_agrees_with_brute_force(case, seed, excess, wiggle, h, t):
+    """The first theta at which a stuck contact's |lambda| reaches mu0 F_N on the step
+    (the engine's bound and Illinois root) is the first crossing that a grid of 5e4 points
+    finds on the oracle reaction (to the grid spacing). Nothing the grid sees beyond
+    round-off (1e-9 mu0 F_N) is missed, and a release the grid does not see is real (an
+    excursion narrower than its spacing)."""
+    model, modes, j, rc = _release_problem(case, seed, excess, wiggle, h)
+    bound = model.static_bound[j]
+    theta_grid = np.linspace(0.0, 1.0, GRID)
+    spacing = 1.0 / (GRID - 1)
+    gap = _gap_on_grid(model, modes, j, rc, t, h, theta_grid)
+    assume(gap[0] > 1e-6 * bound)
+    crossings = np.flatnonzero((gap[:-1] > 0.0) & (gap[1:] <= 0.0))
+    first = theta_grid[crossings[0] + 1] if crossings.size else 2.0
+    deep = np.flatnonzero(gap <= -1e-9 * bound)
+    theta, contact = _first_release(model, modes, j, rc, t, h)
+    if deep.size:
+        assert contact == j and theta <= theta_grid[deep[0]] + spacing
+    if theta > 1.0:
+        assert contact == -1
+        return
+    assert contact == j
+    # a release is real: on or beyond the bound there
+    assert _gap_on_grid(model, modes, j, rc, t, h, np.array([theta]))[0] <= 1e-9 * bound
+    if theta > first + 2 * spacing:
+        # only a touch within round-off of the bound was passed over
+        assert gap[theta_grid < theta - spacing].min() >= -1e-9 * bound
+    elif first <= 1.0 and theta >= first - 2 * spacing:
+        assert theta == pytest.approx(first, abs=2 * spacing)
+
+
+def _dip_rows(model, modes, j, g_of_theta):
+    """Dense-output rows along which contact j's reaction is mu0 F_N - g(theta) for the
+    quartic g (power coefficients): for beam C the reaction is linear in the state, so g
+    is put on the modal position the reaction depends on most (the rest at rest)."""
+    m = model.n_state
+    rc = np.zeros((5, m))
+    base = stick_reactions(model, 0.0, rc[0], modes)[0, j]
+    per_unit = []
+    for c in range(0, m, 2):
+        y = rc[0].copy()
+        y[c] += 1.0
+        per_unit.append(stick_reactions(model, 0.0, y, modes)[0, j] - base)
+    c = int(np.argmax(np.abs(per_unit)))
+    # target reaction (power form) -> nested CONTD5 rows of the one coordinate
+    power = np.asarray(g_of_theta, dtype=np.float64)
+    target = -power.copy()
+    target[0] += model.static_bound[j] - base
+    rc[:, 2 * c] = _power_to_nested(target / per_unit[c])
+    return rc
+
+
+@pytest.mark.parametrize("depth", [1e-3, 1e-7, -1e-7])
+def test_release_in_a_dip_that_the_samples_step_over(depth):
+    """Beam C stuck at its contact; along the step g = mu0 F_N - |lambda| is the cubic
+    mu0 F_N ((theta - 0.05)^2 (theta + 1) - depth): lowest at theta = 0.05, depth below
+    the bound there, and positive at every sample theta = k/4, the one at 1/4 above the
+    one at 0 (so no parabola through three samples looks into [0, 1/4]; the sampled check
+    of main missed it). A dip beyond the bound (depth > 0) is released at its first root,
+    located to the event tolerance; a dip that stays inside (depth < 0) is no release."""
+    model, modes, j = RELEASE_CASES["beam C"]
+    bound = model.static_bound[j]
+    poly = np.polynomial.Polynomial([0.05**2, -0.1, 1.0]) * np.polynomial.Polynomial([1.0, 1.0])
+    g_power = bound * poly.coef
+    g_power[0] -= bound * depth
+    g_power = np.concatenate([g_power, [0.0]])
+    rc = _dip_rows(model, modes, j, g_power)
+    samples = _gap_on_grid(model, modes, j, rc, 0.0, 0.1, np.linspace(0.0, 1.0, 5))
+    assert np.all(samples > 0.0) and samples[1] > samples[0]
+    theta, contact = _first_release(model, modes, j, rc, 0.0, 0.1)
+    if depth < 0:
+        assert (theta, contact) == (2.0, -1)
+        return
+    # first root of a (theta - 0.05)^2 (theta + 1) = depth, left of 0.05
+    roots = np.polynomial.Polynomial(g_power / bound).roots()
+    real = np.sort(roots[np.abs(roots.imag) < 1e-9].real)
+    expected = real[(real > 0.0) & (real < 0.05)][0]
+    assert contact == j
+    assert theta == pytest.approx(expected, abs=1e-11)

@@ -12,7 +12,9 @@ import time
 
 import numpy as np
 import pytest
+from oracles import phase_rhs, stick_reactions
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq, minimize_scalar
 
 from chaosmeas.errors import InputError, SimulationError
 from chaosmeas.sim import breakaway_map as bm
@@ -194,6 +196,65 @@ def test_slip_that_touches_belt_speed_sticks(overshoot):
     assert len(run.events) >= 2
     assert run.events.mode_to[0] == 0
     assert run.events.t[0] == pytest.approx(1.5 * np.pi, abs=1e-3)
+
+
+# ---- partly stuck: the reaction grazing the static bound -----------------------------------
+def _grazing_model_b(excess):
+    """Model B (figure 11 side, D = 0.1) from mass 1 at rest and mass 2 stuck on the belt,
+    with F_N2/c2 chosen so that mass 2's reaction peaks at (1 + excess) mu0 F_N2 while mass
+    1 slips (at t = 1.878). While mass 2 is stuck its reaction is A(t) + mu(v0) F_N2, A
+    independent of F_N2 (the friction offset of the shifted coordinates, eq. 11), so
+    F_N2 = max A / ((1 + excess) mu0 - mu(v0)). Returns the model, the start, the
+    reference phase (scipy DOP853, rtol 1e-13, oracle vector field) and the peak time."""
+    y0 = np.array([0.0, 0.0, 0.0, 1.0])
+    modes = [-1, 0]
+    unloaded = model_b(1.0, 20.0, 0.0, 2.0, 2.5, 1.0, 0.1, 1.0, PAPER_LAW_II)
+
+    def mass1_at_belt_speed(t, y):
+        return y[1] - unloaded.belt_velocity
+
+    mass1_at_belt_speed.terminal = True
+    sol = solve_ivp(
+        lambda t, y: phase_rhs(unloaded, t, y, modes), (0.0, 10.0), y0, method="DOP853",
+        rtol=1e-13, atol=1e-15, dense_output=True, events=mass1_at_belt_speed,
+    )  # fmt: skip
+
+    def reaction(t, model=unloaded):
+        return stick_reactions(model, np.array([t]), sol.sol(t)[None, :], modes)[0, 1]
+
+    grid = np.linspace(0.0, sol.t[-1], 2001)
+    i = int(np.argmax([reaction(t) for t in grid]))
+    best = minimize_scalar(lambda t: -reaction(t), bracket=(grid[i - 1], grid[i], grid[i + 1]),
+                           tol=1e-12)  # fmt: skip
+    mu_v0 = PAPER_LAW_II.mu1 + (PAPER_LAW_II.mu0 - PAPER_LAW_II.mu1) / (1.0 + PAPER_LAW_II.lam)
+    mu_v0 += PAPER_LAW_II.alpha
+    load = -best.fun / ((1.0 + excess) * PAPER_LAW_II.mu0 - mu_v0)
+    model = model_b(1.0, 20.0, load, 2.0, 2.5, 1.0, 0.1, 1.0, PAPER_LAW_II)
+    return model, y0, sol, best.x, lambda t: reaction(t, model)
+
+
+@pytest.mark.parametrize("excess", [1e-6, 1e-8, -1e-8])
+def test_partly_stuck_reaction_grazing_the_bound_is_released_at_its_first_root(excess):
+    """Mass 2 stuck, mass 1 slipping: its reaction rises to a peak (1 + excess) mu0 F_N2
+    and falls back. Beyond the bound (excess > 0) mass 2 breaks away (behind the belt,
+    mode -1) where the reference reaction first reaches the bound, with |lambda| on the
+    bound there; main's sampled check missed the excess 1e-8 (about 2.5e-4 time units
+    beyond the bound, inside one step) and kept mass 2 stuck until mass 1 stuck at t =
+    2.051. Inside the bound (excess < 0) mass 2 holds and the first event is mass 1
+    reaching belt speed where the reference phase ends."""
+    model, y0, reference, t_peak, reaction = _grazing_model_b(excess)
+    bound = model.static_bound[1]
+    run = simulate(model, y0, 3.0)
+    ev = run.events
+    if excess < 0:
+        assert ev.contact[0] == 0 and ev.mode_from[0] == -1
+        assert ev.t[0] == pytest.approx(reference.t_events[0][0], abs=1e-8)
+        return
+    t_cross = brentq(lambda t: reaction(t) - bound, 0.0, t_peak, xtol=1e-14)
+    assert (ev.contact[0], ev.mode_from[0], ev.mode_to[0]) == (1, 0, -1)
+    assert ev.t[0] < t_peak and ev.t[0] == pytest.approx(t_cross, abs=2e-6)
+    lam = stick_reactions(model, ev.t[:1], ev.y[:1], [-1, 0])[0, 1]
+    assert abs(lam) == pytest.approx(bound, rel=1e-9)
 
 
 # ---- resonance ------------------------------------------------------------------------------

@@ -330,46 +330,14 @@ def phase_field(g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t,
 
 
 @njit(cache=True, error_model="numpy")
-def reaction_bound_gaps(mdl, phase, modes, cos_t, y, mu_work, out, row):
-    """out[row, j] <- bound_j - |lambda_j| of each stuck contact j from the assembled
-    reaction operator at y (slip contacts' entries are left alone)."""
-    g, fp, fcode, v0, vs = (
-        mdl.contacts,
-        mdl.friction_params,
-        mdl.friction_code,
-        mdl.v0,
-        (mdl.velocity_scale),
-    )
-    bound = mdl.static_bound
-    n = g.shape[1]
-    k = g.shape[0]
-    m = 2 * n
-    for jj in range(k):
-        if modes[jj] != 0:
-            w = 0.0
-            for l in range(n):
-                w += g[jj, l] * y[2 * l + 1]
-            mu_work[jj] = mu_slip(fcode, fp, modes[jj] * (vs * w - v0))
-    for j in range(k):
-        if modes[j] != 0:
-            continue
-        reaction = phase.r_const[j] + phase.r_drive[j] * cos_t
-        for l in range(m):
-            reaction += phase.r_lin[j, l] * y[l]
-        for jj in range(k):
-            if modes[jj] != 0:
-                reaction += phase.r_slip[j, jj] * mu_work[jj]
-        out[row, j] = bound[j] - abs(reaction)
-
-
-@njit(cache=True, error_model="numpy")
 def reaction_operator(mdl, modes, mask, r_lin, r_drive, r_const, r_slip):
     """The stuck contacts' reactions lambda = -A_S H f_free of one mode combination as
 
         lambda = r_lin y + r_drive cos(eta t) + r_const + sum_j r_slip[:, j] mu_j,
 
-    assembled once per phase (rows of contacts not stuck are 0), so that sampling the
-    event functions bound - |lambda| inside a step costs a few products."""
+    assembled once per phase (rows of contacts not stuck are 0): the stuck contacts'
+    event functions bound - |lambda| along a step are bounded and located on it
+    (:func:`chaosmeas.sim.events.first_stuck_release`)."""
     kk, cc, g, hh = mdl.stiffness, mdl.damping, mdl.contacts, mdl.contacts_minv
     load, f_off, famp, sub_a = mdl.normal_load, mdl.friction_offset, mdl.forcing, mdl.sub_a
     forced = mdl.forced

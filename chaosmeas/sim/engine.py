@@ -62,7 +62,6 @@ from chaosmeas.sim.events import (
     first_slip_event,
     first_stuck_release,
     new_scratch,
-    sample_reactions,
     stuck_breakaway,
 )
 from chaosmeas.sim.integrator import (
@@ -308,7 +307,7 @@ def integrate(mdl, tol, run, rec, log, stop):
     w_belt = v0 / vs
     log_room = log.t.size if log.enabled == 1 else -1
     section_room = rec.sections_t.size if rec.section_kind == SECTION_EVENT else -1
-    work = new_scratch(n, k)
+    work = new_scratch(n, k, rc.shape[0])
     y_event = np.empty(m)
     armed_next = np.zeros(k, dtype=np.int64)
     # a slip whose v_r comes within the integration tolerance of 0 touches belt speed
@@ -387,13 +386,15 @@ def integrate(mdl, tol, run, rec, log, stop):
             counters[C_SMALL_STEPS] = 0
         fill_dense(y, h, ks, y_new, rc)
 
-        # ---- events: slip contacts exactly on their polynomial, stuck ones sampled
+        # ---- events: slip contacts exactly on their polynomial, stuck ones on a bound
+        # of their reaction along the dense output (both up to the first slip event)
         theta_event, contact = first_slip_event(
             g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
         )
         if mask != 0:
-            sample_reactions(mdl, phase, modes, rc, t, h, y, y_new, work)
-            theta_stuck, stuck = first_stuck_release(mdl, rc, t, h, modes, mask, event_tol, work)
+            theta_stuck, stuck = first_stuck_release(
+                mdl, phase, modes, rc, t, h, min(theta_event, 1.0), event_tol, work
+            )
             if theta_stuck < theta_event:
                 theta_event, contact = theta_stuck, stuck
 

@@ -8,9 +8,12 @@ Each contact has an event function that is positive while its mode is valid:
   pieces decide every crossing and every grazing touch (a minimum of |v_r| within
   tolerance of 0), so two sign changes inside one step are not missed (cf. scipy issue
   9228);
-* stick -> slip: mu0 F_N - |lambda_j| for a stuck contact (eq. 4), sampled at interior
-  points of the step, with a golden-section search where the samples show a dip towards
-  the bound.
+* stick -> slip: mu0 F_N - |lambda_j| for a stuck contact (eq. 4). The reaction is a
+  function of the dense-output state and of t (forcing); a rigorous bound on its second
+  derivative over the step (Bernstein bounds of the polynomial parts, the friction law's
+  derivative bounds, the forcing's) gives safe steps that prove pieces release-free and
+  brackets in which the first crossing is certain and simple, so an excursion beyond
+  the bound between any samples is not missed (:func:`stuck_release`).
 
 Only a crossing from > 0 to <= 0 counts, so a function that is exactly 0 at the start of
 a phase (just switched) cannot fire at once. When every degree of freedom is held by
@@ -28,15 +31,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from chaosmeas.sim.dynamics import forces, reaction_bound_gaps
-from chaosmeas.sim.integrator import dense_value
-
-# interior points of each step at which the stuck contacts' event functions are sampled
-N_EVENT_SAMPLES = 4
+from chaosmeas.sim.dynamics import forces
+from chaosmeas.sim.models.friction import dmu_slip, mu_slip, mu_slip_bounds
 
 
 class Scratch(NamedTuple):
-    """Scratch arrays for the event functions (n dof, k contacts, m = 2n states)."""
+    """Scratch arrays for the event functions (n dof, k contacts, m = 2n states, ``rows``
+    dense-output rows)."""
 
     f: np.ndarray  # (n,) generalised forces
     z: np.ndarray  # (k,)
@@ -45,8 +46,9 @@ class Scratch(NamedTuple):
     u: np.ndarray  # (k,) snap
     y: np.ndarray  # (m,) a state on the dense output
     g: np.ndarray  # (k,) event functions
-    mu: np.ndarray  # (k,) friction coefficients
-    samples: np.ndarray  # (N_EVENT_SAMPLES + 1, k) sampled event functions
+    poly: np.ndarray  # (k, rows) power forms on the step (see first_stuck_release)
+    coef: np.ndarray  # (rows,)
+    mu_curvature: np.ndarray  # (k,) bounds of |d^2 mu / d theta^2| of slipping contacts
     before: np.ndarray  # (k,) int64 modes before a transition
     la: np.ndarray  # (2k,) closed-form reaction parts (see stuck_breakaway)
     lb: np.ndarray  # (2k,)
@@ -54,8 +56,8 @@ class Scratch(NamedTuple):
 
 
 @njit(cache=True, error_model="numpy")
-def new_scratch(n, k):
-    """A :class:`Scratch` for n dof and k contacts."""
+def new_scratch(n, k, rows):
+    """A :class:`Scratch` for n dof, k contacts and ``rows`` dense-output rows."""
     return Scratch(
         np.empty(n),
         np.empty(k),
@@ -64,8 +66,9 @@ def new_scratch(n, k):
         np.empty(k),
         np.empty(2 * n),
         np.empty(k),
+        np.zeros((k, rows)),
+        np.empty(rows),
         np.empty(k),
-        np.empty((N_EVENT_SAMPLES + 1, k)),
         np.empty(k, dtype=np.int64),
         np.empty(2 * k),
         np.empty(2 * k),
@@ -408,114 +411,258 @@ def first_slip_event(g, w_belt, rc, modes, armed, armed_next, touch_tol, event_t
     return theta_event, contact
 
 
-# ---- stuck contacts while some dof still slips: sampled, then refined
+# ---- stuck contacts while some dof still slips: a bound on the dense output
+#
+# The reaction of a stuck contact j along a step (dense-output parameter theta) is
+#
+#     lambda_j(theta) = P_j(theta) + r_drive,j cos(eta (t + theta h))
+#                       + sum_i r_slip[j, i] mu_i(x_i(theta)),
+#
+# with P_j = r_lin[j] y(theta) + r_const[j] and the slip speeds x_i = s_i (G_i p - w_belt)
+# of the slipping contacts polynomials in theta (the dense output is a polynomial). The
+# bound K_j >= |lambda_j''| on the step follows from Bernstein bounds of P_j'', x_i' and
+# x_i'' and the friction law's derivative bounds over the range of x_i; with it the
+# Taylor bound |lambda(theta + u)| <= |lambda| + lambda' u + K u^2 / 2 proves a piece of the
+# step release-free (a safe step) or the next crossing certain and simple (a bracket).
+
+# cap on the safe steps of one contact within one step (a reaction hovering at the bound)
+MAX_RELEASE_STEPS = 1000
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def nested_to_power(q, out):
+    """out <- the coefficients a_0..a_d (d = q.size - 1) of the power form of the nested
+    dense-output polynomial q_0 + theta (q_1 + (1 - theta) (q_2 + theta (q_3 + ...))), the
+    form of the continuous extensions CONTD5 (Hairer, Norsett & Wanner, II.6) and CONTD8."""
+    rows = q.size
+    for d in range(rows):
+        out[d] = 0.0
+    out[0] = q[rows - 1]
+    for i in range(rows - 2, -1, -1):
+        degree = rows - 2 - i  # of the polynomial built so far
+        if i % 2 == 0:  # q_i + theta Y
+            for d in range(degree + 1, 0, -1):
+                out[d] = out[d - 1]
+            out[0] = 0.0
+        else:  # q_i + (1 - theta) Y
+            for d in range(degree + 1, 0, -1):
+                out[d] = out[d] - out[d - 1]
+        out[0] += q[i]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def power_value_slope(a, row, theta):
+    """(p(theta), p'(theta)) of the power form p = sum_d a[row, d] theta^d (Horner)."""
+    value = 0.0
+    slope = 0.0
+    for d in range(a.shape[1] - 1, -1, -1):
+        slope = slope * theta + value
+        value = value * theta + a[row, d]
+    return value, slope
 
 
 @njit(cache=True, error_model="numpy")
-def _event_on_dense(ctx, theta):
-    """Event function ``j`` at theta of the step (ctx = mdl, rc, t, h, modes, mask, j,
-    scratch)."""
-    mdl, rc, t, h, modes, mask, j, work = ctx
-    dense_value(rc, theta, work.y)
-    event_functions(mdl, t + theta * h, work.y, modes, mask, work.f, work.z, work.lam, work.g)
-    return work.g[j]
+def bernstein_range(c, degree, span):
+    """(smallest, largest) Bernstein coefficient of sum_d c[d] theta^d (d <= degree) on
+    [0, span]: bounds of the polynomial there (convex hull property)."""
+    lo = np.inf
+    hi = -np.inf
+    for i in range(degree + 1):
+        # b_i = sum_{d <= i} C(i, d) / C(degree, d) c_d span^d
+        b = 0.0
+        ratio = 1.0
+        power = 1.0
+        for d in range(i + 1):
+            b += ratio * c[d] * power
+            ratio *= (i - d) / (degree - d) if d < i else 1.0
+            power *= span
+        lo = min(lo, b)
+        hi = max(hi, b)
+    return lo, hi
 
 
 @njit(cache=True, error_model="numpy")
-def _dense_root(ctx, a, b, ga, gb, tol):
-    """Crossing of the event function of ctx (see :func:`_event_on_dense`) in [a, b]."""
-    side = 0
-    for it in range(200):
-        if b - a <= tol:
-            break
-        c = illinois_trial(a, b, ga, gb, it)
-        a, b, ga, gb, side = illinois_update(a, b, ga, gb, side, c, _event_on_dense(ctx, c))
-    return b
+def derivative_bound(a, row, order, span, tmp):
+    """Bound of |p^(order)| on [0, span] for p = sum_d a[row, d] theta^d (its Bernstein
+    coefficients; tmp is scratch of a.shape[1] entries)."""
+    degree = a.shape[1] - 1 - order
+    if degree < 0:
+        return 0.0
+    for d in range(degree + 1):
+        factor = 1.0
+        for f in range(d + 1, d + order + 1):
+            factor *= f
+        tmp[d] = factor * a[row, d + order]
+    lo, hi = bernstein_range(tmp, degree, span)
+    return max(-lo, hi)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def reaction_on_dense(poly, j, modes, drive_j, r_slip, fcode, fp, eta, t, h, theta):
+    """(lambda_j, d lambda_j / d theta) of stuck contact j at theta of the step, from the
+    power forms in ``poly`` (row j: P_j; rows of slipping contacts: their slip speeds)."""
+    lam, rate = power_value_slope(poly, j, theta)
+    if drive_j != 0.0:
+        angle = eta * (t + theta * h)
+        lam += drive_j * math.cos(angle)
+        rate -= drive_j * eta * h * math.sin(angle)
+    for i in range(modes.size):
+        if modes[i] != 0 and r_slip[j, i] != 0.0:
+            x, dx = power_value_slope(poly, i, theta)
+            lam += r_slip[j, i] * mu_slip(fcode, fp, x)
+            rate += r_slip[j, i] * dmu_slip(fcode, fp, x) * dx
+    return lam, rate
 
 
 @njit(cache=True, error_model="numpy")
-def sample_reactions(mdl, phase, modes, rc, t, h, y, y_new, work):
-    """work.samples[s] <- bound - |lambda| of the stuck contacts at theta = s / N_EVENT_SAMPLES
-    of the step (the end points are y and y_new exactly)."""
-    m = y.size
-    eta = mdl.eta
-    scratch = work.y
-    for s in range(N_EVENT_SAMPLES + 1):
-        theta = s / N_EVENT_SAMPLES
-        if s == 0:
-            for i in range(m):
-                scratch[i] = y[i]
-        elif s == N_EVENT_SAMPLES:
-            for i in range(m):
-                scratch[i] = y_new[i]
-        else:
-            dense_value(rc, theta, scratch)
-        cos_s = math.cos(eta * (t + theta * h)) if eta != 0.0 else 0.0
-        reaction_bound_gaps(mdl, phase, modes, cos_s, scratch, work.mu, work.samples, s)
+def stuck_release(
+    poly, j, modes, drive_j, r_slip, fcode, fp, eta, t, h, bound, curvature, theta_limit, tol
+):  # fmt: skip
+    """First theta in [0, theta_limit] of the step at which stuck contact j is released,
+    |lambda_j| reaching the static bound mu0 F_N (eq. 4); 2.0 if none.
 
+    ``curvature`` bounds |lambda_j''| on the step (see :func:`first_stuck_release`), so
+    from any theta the reaction lies between the Taylor bounds |lambda| + lambda' u
+    -+ K u^2/2 (lambda' taken outwards, towards the nearer bound). The walk:
 
-@njit(cache=True, error_model="numpy")
-def stuck_release(mdl, rc, t, h, modes, mask, j, event_tol, work):
-    """First release of stuck contact j within a step from the sampled g = bound - |lam|
-    in work.samples (see :func:`sample_reactions`).
+    * while the upper bound stays below the static bound the piece is release-free: a
+      safe step (:func:`safe_step`), which also steps over a reaction that comes close to
+      the bound and turns back (a grazing peak between any samples);
+    * once the lower bound reaches the static bound at theta + u, a crossing before
+      theta + u is certain and |lambda| rises monotonically up to it (its rate stays
+      >= sqrt(lambda'^2 - 2 K gap) > 0): one root, located by the Illinois method to
+      ``tol`` (theta units).
 
-    A crossing between samples is refined on the dense output. A sampled interior minimum
-    that the parabola through its neighbours puts at or below zero may hide a brief
-    excursion beyond the static bound between the samples (grazing); its minimum is then
-    located by golden section and, if it crossed, refined. Returns 2.0 if no release.
+    A reaction on or beyond the bound (within the release slack) moving outwards is
+    released at once; moving inwards it stays stuck. Steps shorter than ``tol`` are not
+    resolved: an excursion beyond the bound that lasts less than the event tolerance can
+    be stepped over. After MAX_RELEASE_STEPS safe steps (a reaction hovering at the bound
+    within round-off) the contact is released where the walk stands.
     """
-    g_samples = work.samples
-    n_samples = g_samples.shape[0] - 1
-    ctx = (mdl, rc, t, h, modes, mask, j, work)
-    tol = event_tol / h
-    for s in range(1, n_samples + 1):
-        g_a, g_b = g_samples[s - 1, j], g_samples[s, j]
-        # a reaction that starts exactly on the static bound is released when it moves
-        # outwards (else it would stay stuck beyond the bound)
-        start_on_bound = s == 1 and g_a == 0.0
-        if (g_a > 0.0 or start_on_bound) and g_b <= 0.0:
-            return _dense_root(ctx, (s - 1) / n_samples, s / n_samples, g_a, g_b, tol)
-        if s == n_samples or g_a <= 0.0:
-            continue
-        g_c = g_samples[s + 1, j]
-        if not (g_b < g_a and g_b <= g_c):
-            continue
-        # vertex of the parabola through the three samples (spacing 1)
-        curvature = g_a - 2.0 * g_b + g_c
-        vertex = g_b - (g_c - g_a) ** 2 / (8.0 * curvature) if curvature > 0.0 else g_b
-        if vertex > 0.5 * g_b:
-            continue
-        lo, hi = (s - 1) / n_samples, (s + 1) / n_samples
-        golden = 0.6180339887498949
-        x1 = hi - golden * (hi - lo)
-        x2 = lo + golden * (hi - lo)
-        f1 = _event_on_dense(ctx, x1)
-        f2 = _event_on_dense(ctx, x2)
-        for _ in range(200):
-            if f1 <= 0.0 or (hi - lo) * h <= event_tol:
-                break
-            if f1 < f2:
-                hi, x2, f2 = x2, x1, f1
-                x1 = hi - golden * (hi - lo)
-                f1 = _event_on_dense(ctx, x1)
-            else:
-                lo, x1, f1 = x1, x2, f2
-                x2 = lo + golden * (hi - lo)
-                f2 = _event_on_dense(ctx, x2)
-        if f1 <= 0.0:
-            return _dense_root(ctx, (s - 1) / n_samples, x1, g_a, f1, tol)
-    return 2.0
+    theta = 0.0
+    for _ in range(MAX_RELEASE_STEPS):
+        lam, rate = reaction_on_dense(poly, j, modes, drive_j, r_slip, fcode, fp, eta, t, h, theta)
+        gap = bound - abs(lam)
+        outward = rate if lam >= 0.0 else -rate
+        if gap <= 0.0:
+            if outward > 0.0:
+                return theta
+            # on the bound and moving inwards: held; step past the stretch the linear
+            # motion needs to bring it back inside
+            step = tol if outward == 0.0 else max(tol, 2.0 * gap / outward)
+        else:
+            disc = outward * outward - 2.0 * curvature * gap
+            if outward > 0.0 and disc > 0.0:
+                end = min(theta + 2.0 * gap / (outward + math.sqrt(disc)), theta_limit)
+                lam_end, _ = reaction_on_dense(
+                    poly, j, modes, drive_j, r_slip, fcode, fp, eta, t, h, end
+                )
+                g_end = bound - abs(lam_end)
+                if g_end <= 0.0:
+                    a, b, ga, gb, side = theta, end, gap, g_end, 0
+                    for it in range(200):
+                        if b - a <= tol:
+                            break
+                        c = illinois_trial(a, b, ga, gb, it)
+                        lam_c, _ = reaction_on_dense(
+                            poly, j, modes, drive_j, r_slip, fcode, fp, eta, t, h, c
+                        )
+                        a, b, ga, gb, side = illinois_update(
+                            a, b, ga, gb, side, c, bound - abs(lam_c)
+                        )
+                    return b
+                if end >= theta_limit:
+                    return 2.0  # monotone up to the limit and still inside the bound
+                # round-off at the certain crossing: go on from there
+                theta = end
+                continue
+            step = min(safe_step(bound - lam, rate, curvature),
+                       safe_step(bound + lam, -rate, curvature))  # fmt: skip
+            step = max(step, tol)
+        theta += step
+        if theta >= theta_limit:
+            return 2.0
+    return theta
 
 
 @njit(cache=True, error_model="numpy")
-def first_stuck_release(mdl, rc, t, h, modes, mask, event_tol, work):
-    """Earliest release of the stuck contacts within the step: (theta, contact)."""
+def first_stuck_release(mdl, phase, modes, rc, t, h, theta_limit, event_tol, work):
+    """Earliest release of the stuck contacts within [0, theta_limit] of the step with
+    dense-output rows rc: (theta, contact), (2.0, -1) if none.
+
+    The reactions come from the phase's reaction operator (lambda = r_lin y + r_drive
+    cos(eta t) + r_const + sum r_slip mu, :func:`chaosmeas.sim.dynamics.reaction_operator`)
+    on the dense output; the bound K_j >= |lambda_j''| on [0, theta_limit] is
+
+        max|P_j''| + |r_drive,j| (eta h)^2 + sum_i |r_slip[j, i]| (M2_i max|x_i'|^2
+        + M1_i max|x_i''|),
+
+    the maxima from Bernstein coefficients and M1, M2 >= |mu'|, |mu''| over the range of
+    the slip speed x_i on the step (:func:`chaosmeas.sim.models.friction.mu_slip_bounds`).
+    Limiting the search to theta_limit (the slip contacts' first event) keeps the
+    friction law's bounds to speeds the slip really passes.
+    """
+    g, fp, fcode, v0, vs, eta = (
+        mdl.contacts,
+        mdl.friction_params,
+        mdl.friction_code,
+        mdl.v0,
+        mdl.velocity_scale,
+        mdl.eta,
+    )
+    bound = mdl.static_bound
+    r_lin, r_drive, r_const, r_slip = phase.r_lin, phase.r_drive, phase.r_const, phase.r_slip
+    poly, coef, mu_curvature = work.poly, work.coef, work.mu_curvature
+    rows = rc.shape[0]
+    m = rc.shape[1]
+    n = g.shape[1]
+    k = modes.size
+    degree = rows - 1
+    for i in range(k):
+        s_i = modes[i]
+        if s_i == 0:
+            continue
+        # slip speed x_i = s_i (vs G_i p - v0) on the dense output, and the bound of
+        # |d^2 mu_i / d theta^2| = |mu'' x'^2 + mu' x''| on the step
+        for r in range(rows):
+            acc = 0.0
+            for l in range(n):
+                acc += g[i, l] * rc[r, 2 * l + 1]
+            coef[r] = s_i * vs * acc
+        coef[0] -= s_i * v0
+        nested_to_power(coef, poly[i])
+        lo, hi = bernstein_range(poly[i], degree, theta_limit)
+        # x_i >= 0 up to theta_limit, the slip contacts' first event (located exactly);
+        # the hull's lower end may lie below, towards the pole of law II's continuation
+        lo = max(lo, 0.0)
+        speed_rate = derivative_bound(poly, i, 1, theta_limit, coef)
+        speed_curvature = derivative_bound(poly, i, 2, theta_limit, coef)
+        m1, m2 = mu_slip_bounds(fcode, fp, lo, hi)
+        mu_curvature[i] = m2 * speed_rate * speed_rate + m1 * speed_curvature
     theta_event = 2.0
     contact = -1
-    for j in range(modes.size):
+    tol = event_tol / h
+    drive_scale = (eta * h) ** 2
+    for j in range(k):
         if modes[j] != 0:
             continue
-        theta_j = stuck_release(mdl, rc, t, h, modes, mask, j, event_tol, work)
+        for r in range(rows):
+            acc = 0.0
+            for l in range(m):
+                acc += r_lin[j, l] * rc[r, l]
+            coef[r] = acc
+        coef[0] += r_const[j]
+        nested_to_power(coef, poly[j])
+        curvature = derivative_bound(poly, j, 2, theta_limit, coef)
+        curvature += abs(r_drive[j]) * drive_scale
+        for i in range(k):
+            if modes[i] != 0 and r_slip[j, i] != 0.0:
+                curvature += abs(r_slip[j, i]) * mu_curvature[i]
+        limit = min(theta_limit, theta_event)
+        theta_j = stuck_release(
+            poly, j, modes, r_drive[j], r_slip, fcode, fp, eta, t, h, bound[j], curvature,
+            limit, tol,
+        )  # fmt: skip
         if theta_j < theta_event:
             theta_event = theta_j
             contact = j

@@ -14,10 +14,11 @@ Two laws, as swappable values:
 * :class:`LawII` (figure 3b): mu(v_r) = (mu0 - mu1)/(1 + lam |v_r|) + mu1 + alpha v_r^2.
 
 For the compiled engine every law is reduced to an integer ``code`` and a fixed-length
-float64 ``params`` array, evaluated by :func:`mu_slip` (and its derivative
-:func:`dmu_slip`). Inside a slip mode of direction s = sgn(v_r) the engine evaluates mu on
-the *analytic continuation* of that branch, with the speed s*v_r allowed to become
-slightly negative: integrator stages
+float64 ``params`` array, evaluated by :func:`mu_slip` (its derivative :func:`dmu_slip`, and
+:func:`mu_slip_bounds`, bounds of both derivatives over a range of speeds, with which
+the engine bounds a stuck contact's reaction along a step). Inside a slip mode of
+direction s = sgn(v_r) the engine evaluates mu on the *analytic continuation* of that
+branch, with the speed s*v_r allowed to become slightly negative: integrator stages
 that overshoot v_r = 0 by round-off then see a smooth vector field instead of the kink of
 |v_r|, which keeps the dense output accurate up to the event.
 """
@@ -122,6 +123,25 @@ def dmu_slip(code, params, speed):
         return 0.0
     denominator = 1.0 + params[2] * speed
     return -(params[0] - params[1]) * params[2] / denominator**2 + 2.0 * params[3] * speed
+
+
+@njit(cache=True, error_model="numpy")
+def mu_slip_bounds(code, params, lo, hi):
+    """Bounds (M1, M2) of |d mu / d speed| and |d^2 mu / d speed^2| on a slip branch for
+    every speed in [lo, hi] (inf if law II's continuation has its pole 1 + lambda speed =
+    0 at or above lo). Law II: mu' = -(mu0 - mu1) lambda / (1 + lambda speed)^2 + 2 alpha
+    speed, mu'' = 2 (mu0 - mu1) lambda^2 / (1 + lambda speed)^3 + 2 alpha, each term
+    largest in magnitude at an end of the interval."""
+    if code == LAW_I_CODE:
+        return 0.0, 0.0
+    drop, lam, alpha = params[0] - params[1], params[2], params[3]
+    denominator = 1.0 + lam * lo
+    if denominator <= 0.0:
+        return np.inf, np.inf
+    reach = max(abs(lo), abs(hi))
+    m1 = drop * lam / denominator**2 + 2.0 * alpha * reach
+    m2 = 2.0 * drop * lam * lam / denominator**3 + 2.0 * alpha
+    return m1, m2
 
 
 @njit(cache=True, error_model="numpy")
