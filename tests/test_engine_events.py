@@ -110,6 +110,24 @@ def test_touch_right_after_a_switch_does_not_fire():
     assert slip_event(q_touch, True, tol, TOL_THETA)[0] == pytest.approx(0.5, abs=1e-9)
 
 
+@pytest.mark.parametrize("slope", [0.0, 1e-15, -1e-12])
+def test_touch_at_the_start_of_a_step_is_found(slope):
+    """A touch whose minimum falls within round-off of a step boundary: this step starts
+    at 0 < g <= tol with the slope rounded to >= 0 (the step before ended with it rounded
+    below 0), so neither step has the minimum inside. An armed contact touches at theta
+    = 0 (main found no event: it looked for minima inside the step only); a slope below
+    0 puts the minimum inside this step, found there; an unarmed contact (just switched)
+    does not touch."""
+    tol = 1e-10
+    q = _power_to_nested(np.array([0.5 * tol, slope, 0.4, 0.0, 0.0]))
+    theta, _ = slip_event(q, True, tol, TOL_THETA)
+    if slope >= 0.0:
+        assert theta == 0.0
+    else:
+        assert 0.0 < theta <= 1e-11  # the minimum at 1.25e-12
+    assert slip_event(q, False, tol, TOL_THETA)[0] == 2.0
+
+
 @pytest.mark.parametrize("modes", [[-1, -1], [0, -1], [-1, 0], [0, 1], [1, 0], [0, 0]])
 def test_phase_operators_reproduce_the_eliminated_reactions(modes):
     """The per-phase operators (assembled once per mode change) give the same

@@ -198,6 +198,49 @@ def test_slip_that_touches_belt_speed_sticks(overshoot):
     assert run.events.t[0] == pytest.approx(1.5 * np.pi, abs=1e-3)
 
 
+def _start_on_circle(model, radius, phase):
+    """Law I violin state on the slip circle of ``radius`` at ``phase``: x1 = r cos(phase),
+    x2 = -r sin(phase) (the slip motion x1'' = -x1 rotates it, v_r = 0 at phase 3 pi/2)."""
+    return np.array([radius * math.cos(phase), -radius * math.sin(phase)])
+
+
+def test_touch_within_round_off_of_a_step_boundary_sticks():
+    """Steps fixed at h = 2^-10 (h_max below the first step, error far below rtol), so the
+    step ends are exactly t_i = i h. The start phase on a slip circle that touches belt
+    speed (radius w (1 - 5e-11): |v_r| dips to 6.5e-11 < the touch tolerance 1.3e-10) is
+    bisected until the numerical touch falls within round-off of t_N = 4825 h: at the
+    bracket's ends the slope of v_r at t_N is -3e-16 and +2e-17. Every start of the final
+    bracket and its neighbours within 6 ulps must stick at t_N; main's engine stuck on
+    the one side and missed the touch altogether on the other (the step before saw v_r
+    still rising at its end, the next one falling from its start: no minimum inside
+    either), slipping on past belt speed. A start half a step away (touch mid-step) is
+    the control."""
+    model = _law_i_violin()
+    w = model.belt_velocity
+    h = 2.0**-10
+    options = IntegratorOptions(h_max=h)
+    t_n = 4825 * h
+    radius = w * (1 - 5e-11)
+
+    def past_the_touch(phase):
+        """Whether the touch of the start at ``phase`` lies before t_n."""
+        run = simulate(model, _start_on_circle(model, radius, phase), t_n, options=options)
+        return len(run.events) > 0 or run.final_y[0] > 0.0
+
+    a, b = 1.5 * math.pi - t_n - 1e-9, 1.5 * math.pi - t_n + 1e-9
+    assert not past_the_touch(a) and past_the_touch(b)
+    while np.nextafter(a, b) < b:
+        c = 0.5 * (a + b)
+        a, b = (a, c) if past_the_touch(c) else (c, b)
+    for phase in [a + k * np.spacing(a) for k in range(-6, 7)]:
+        run = simulate(model, _start_on_circle(model, radius, phase), t_n + 1.0, options=options)
+        assert len(run.events) >= 1 and run.events.mode_to[0] == 0
+        assert abs(run.events.t[0] - t_n) <= 1e-9
+    control = simulate(model, _start_on_circle(model, radius, a + h / 2), t_n + 1.0,
+                       options=options)  # fmt: skip
+    assert control.events.mode_to[0] == 0 and abs(control.events.t[0] - (t_n - h / 2)) <= 1e-9
+
+
 # ---- partly stuck: the reaction grazing the static bound -----------------------------------
 def _grazing_model_b(excess):
     """Model B (figure 11 side, D = 0.1) from mass 1 at rest and mass 2 stuck on the belt,

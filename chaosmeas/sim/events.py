@@ -7,7 +7,7 @@ Each contact has an event function that is positive while its mode is valid:
   Bernstein coefficients prove most steps event-free at once, and otherwise its monotone
   pieces decide every crossing and every grazing touch (a minimum of |v_r| within
   tolerance of 0), so two sign changes inside one step are not missed (cf. scipy issue
-  9228);
+  9228), nor a touch whose minimum lies within round-off of a step boundary;
 * stick -> slip: mu0 F_N - |lambda_j| for a stuck contact (eq. 4). The reaction is a
   function of the dense-output state and of t (forcing); a rigorous bound on its second
   derivative over the step (Bernstein bounds of the polynomial parts, the friction law's
@@ -311,6 +311,11 @@ def slip_event(q, armed, touch_tol, event_tol_theta):
     if lowest > 0.0 and not above:
         # no crossing possible, no touch possible before the function has been above tol
         return 2.0, q[0] + q[1] > touch_tol
+    if above and 0.0 < q[0] <= touch_tol and quartic_slope(q, 0.0) >= 0.0:
+        # a touch whose minimum lies within round-off of the step's start: the step before
+        # saw the function still falling at its end (its slope there rounded below 0),
+        # this one sees it rising from its start; neither has the minimum inside
+        return 0.0, above
     a2 = q[3] + q[4] - q[2]
     a3 = -(q[3] + 2.0 * q[4])
     # critical points of the quartic: roots of its cubic slope, isolated between the
