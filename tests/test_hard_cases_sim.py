@@ -137,19 +137,24 @@ def test_stuck_start_on_the_upper_static_bound_breaks_away_at_once_behind_the_be
     assert np.all(run.y[1:, 1] < w)
 
 
+@pytest.mark.parametrize("beyond", [0.0, 5e-13])
 @pytest.mark.parametrize("side", [+1, -1])
-def test_partly_stuck_contact_on_its_static_bound_obeys_eq4(side):
-    """Model B, mass 1 slipping, mass 2 at belt speed with reaction exactly +-mu0 F_N2:
-    the reaction never exceeds the bound while mass 2 is recorded as stuck (at +bound the
-    reaction moves outwards and mass 2 must be released at once)."""
+def test_partly_stuck_contact_on_its_static_bound_obeys_eq4(side, beyond):
+    """Model B, mass 1 slipping, mass 2 at belt speed with reaction +-mu0 F_N2 exactly or
+    5e-13 beyond it (inside the release slack, so the start keeps it stuck): the reaction
+    never exceeds the bound while mass 2 is recorded as stuck (at +bound the reaction
+    moves outwards and mass 2 must be released at once; main released it only from
+    exactly on the bound, and from 5e-13 beyond held it until the reaction stood 9e-4
+    beyond the bound, t = 0.26)."""
     model = model_b(1.0, 20.0, 20.0, 2.0, 2.5, 1.0, 0.1, 1.0, PAPER_LAW_II)
     bound = model.static_bound[1]
     y = np.array([0.0, 0.5, 0.0, 1.0])
     lam0 = contact_reactions(model, 0.0, y, [-1, 0])[1]
     shifted = y + np.array([0.0, 0.0, 1.0, 0.0])
     per_x3 = contact_reactions(model, 0.0, shifted, [-1, 0])[1] - lam0
-    y[2] = (side * bound - lam0) / per_x3
-    assert abs(contact_reactions(model, 0.0, y, [-1, 0])[1]) == pytest.approx(bound, rel=1e-15)
+    y[2] = (side * bound * (1.0 + beyond) - lam0) / per_x3
+    lam_start = abs(contact_reactions(model, 0.0, y, [-1, 0])[1])
+    assert lam_start == pytest.approx(bound * (1.0 + beyond), rel=1e-15)
     run = simulate(model, y, 2.0, sample_rate=200.0)
     stuck = run.y[:, 3] == model.belt_velocity
     mode_1 = np.where(run.y[:, 1] == model.belt_velocity, 0, -1)
