@@ -200,9 +200,13 @@ def test_divergence_of_nearby_trajectories_agrees_with_lambda1_on_a_chaotic_orbi
     1e-9 apart and integrated separately by the engine separate as exp(lambda1 t): the
     mean log distance over pairs, fitted where it lies between 1e-7 (above integration
     error) and 1e-3 (well below the attractor's size), has slope lambda1 within the two
-    estimates' errors."""
+    estimates' errors. lambda1 over 1200 periods (0.0178 +- 0.0025 on main, 0.0190 +-
+    0.0031 with the bounded stuck releases): over 300 periods its estimate depends on the
+    orbit's realisation by about its uncertainty (0.0169 +- 0.0056 on main, 0.0151 +-
+    0.0042 once release times moved by 4e-14, which the chaos amplifies), while the pairs'
+    slope stays at 0.024."""
     model = _model_b(0.04)
-    spectrum = lyapunov_spectrum(model, [0.0, 1.0, 0.0, 1.0], periods=300,
+    spectrum = lyapunov_spectrum(model, [0.0, 1.0, 0.0, 1.0], periods=1200,
                                  transient_periods=100, options=TIGHT)  # fmt: skip
     assert spectrum.classification == "chaotic"
     warm = simulate(model, [0.0, 1.0, 0.0, 1.0], 200 * 2 * math.pi, options=TIGHT)
