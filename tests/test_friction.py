@@ -13,6 +13,7 @@ from chaosmeas.sim.models.friction import (
     friction_coefficient,
     friction_derivative,
     friction_force,
+    mu_slip_bounds,
 )
 
 
@@ -72,3 +73,35 @@ def test_derivative_matches_finite_difference(v, negative):
 def test_invalid_laws_name_the_key(build, key):
     with pytest.raises(SceneError, match=key):
         build()
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.floats(0.0, 100.0),
+    st.floats(0.0, 1.0),
+    st.floats(-0.004, 3.0),
+    st.floats(0.0, 3.0),
+)
+def test_slip_branch_derivative_bounds_hold_on_the_interval(lam, alpha, lo, width):
+    """mu_slip_bounds (used to bound a stuck contact's reaction along a step) bounds
+    |mu'| and |mu''| of law II's slip branch at every speed of [lo, hi], also slightly
+    below 0 (the analytic continuation); law I has none; at or beyond law II's pole
+    (1 + lambda lo <= 0) the bounds are infinite."""
+    law = LawII(0.4, 0.1, lam, alpha)
+    hi = lo + width
+    m1, m2 = mu_slip_bounds(law.code, law.params, lo, hi)
+    if 1.0 + lam * lo <= 0.0:
+        assert m1 == m2 == np.inf
+        return
+    speed = np.linspace(lo, hi, 2001)
+    drop = law.mu0 - law.mu1
+    d1 = -drop * lam / (1.0 + lam * speed) ** 2 + 2.0 * alpha * speed
+    d2 = 2.0 * drop * lam**2 / (1.0 + lam * speed) ** 3 + 2.0 * alpha
+    assert np.abs(d1).max() <= m1 * (1 + 1e-12)
+    assert np.abs(d2).max() <= m2 * (1 + 1e-12)
+    # and the first is the engine's own derivative of the branch
+    np.testing.assert_allclose(friction_derivative(law, speed[speed > 0]), d1[speed > 0],
+                               rtol=1e-12, atol=1e-15)  # fmt: skip
+    assert mu_slip_bounds(LawI(0.4, 0.2).code, LawI(0.4, 0.2).params, lo, hi) == (0.0, 0.0)
+    if lam > 0.0:
+        assert mu_slip_bounds(law.code, law.params, -2.0 / lam, hi) == (np.inf, np.inf)
