@@ -221,6 +221,29 @@ def test_fixed_mass_is_unbiased_within_its_errors():
     assert np.all(fm.references[short] == fm.n_vectors)
 
 
+def test_fixed_mass_partner_subsets_at_large_radii_stay_unbiased():
+    # a visit budget of 100 vectors a reference point (max_visits / min_references): the
+    # large-radius blocks, whose neighbourhoods hold most of the record, must take their
+    # m >= 2 partners from a random subset, and still estimate C within their errors
+    x = _henon(4000, seed=5)
+    radii = np.geomspace(0.005, 1.0, 24)
+    exact = correlation_sum(x, range(1, 7), 1, radii=radii, theiler=2)
+    for seed in range(4):
+        fm = fixed_mass_correlation_sum(
+            x, range(1, 7), 1, radii=radii, theiler=2, target_pairs=300, min_references=30,
+            max_visits=3000, seed=seed,
+        )  # fmt: skip
+        # full partner sets would give ~ references * n_vectors * C pairs at m = 2
+        full = fm.references * fm.n_vectors * fm.C[1]
+        assert np.all(fm.support[1, -8:] < 0.5 * full[-8:])
+        # m = 1 keeps every vector as a partner
+        assert np.allclose(fm.support[0, -8:], fm.references[-8:] * fm.n_vectors * fm.C[0, -8:],
+                           rtol=0.01)  # fmt: skip
+        z = (fm.C - exact.C) / fm.errors
+        assert np.mean(np.abs(z) > 3) < 0.05
+        assert np.all(np.abs(z) < 6)
+
+
 def test_fixed_mass_reaches_the_target_with_few_references_at_large_radii():
     x = _henon(20000, seed=4)
     radii = np.geomspace(0.002, 1.0, 16)

@@ -30,6 +30,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from itertools import pairwise
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange, types
@@ -62,7 +63,8 @@ class CorrelationSum:
       C_m(r) * n_pairs from reference points added until ``pairs`` at the top dimension
       reached the target; ``references[k]`` reference points were used at radius k
       (``n_reference`` is the largest of them), ``pairs`` and ``errors`` carry the
-      statistics.
+      statistics, ``partners[k]`` the vectors the m >= 2 counts at radius k compared them
+      with (the whole record, or a random subset of it at large radii).
     """
 
     radii: np.ndarray
@@ -79,6 +81,7 @@ class CorrelationSum:
     c_errors: np.ndarray | None = None
     references: np.ndarray | None = None
     method: str = "exact"
+    partners: np.ndarray | None = None
 
     @property
     def C(self) -> np.ndarray:
@@ -116,6 +119,13 @@ WORK_LIMIT = 5
 
 # work charged to a fixed-mass reference point besides the vectors it visits
 REFERENCE_COST = 100
+
+# reference points whose cost decides a fixed-mass block's partner subset
+PROBE_REFERENCES = 5
+
+# m = 1 counts: scan the sorted run of values closer than a block's largest radius when it
+# holds at most this many values per radius of the block (else binary searches)
+SCAN_PER_RADIUS = 32
 
 # distances below this many ulps of max|x| are round-off of repeated points, not geometry
 ROUND_OFF_DISTANCE = 1e3
@@ -297,22 +307,27 @@ def _reference_histogram(Y, order, radii, theiler, euclidean, table, base, shift
 # ``bs`` boxes per axis as TISEAN's make_box does: a reference point visits its own box and
 # the 8 around it, which hold every vector closer than eps in m >= 2 (max and Euclidean
 # norm alike), so its cost is its neighbourhood in the plane, ~N C_2(eps), not N C_1. The
-# m = 1 counts need no boxes: two binary searches per radius in the sorted first
-# coordinate. A block stops taking reference points once its smallest radius has
+# m = 1 counts need no boxes: the sorted first coordinate gives them (a scan of the run
+# closer than the block's largest radius, or two binary searches per radius). A block
+# whose first PROBE_REFERENCES reference points visit many vectors each (large radii) then
+# deals only a random subset of the vectors into its boxes (the partners of m >= 2).
+# A block stops taking reference points once its smallest radius has
 # ``target`` pairs in the top dimension (and ``min_refs`` reference points were used),
 # or once its reference points have visited ``max_visits`` vectors (after a floor of
 # PILOT_REFERENCES).
 
 
 @njit(cache=True)
-def _box_grid(x, delay, n_vectors, lo, eps, bs):
-    """Vectors dealt into boxes of side ``eps`` on (x_i, x_{i+T}), box indices modulo
-    ``bs`` (a power of two): members[start[c]:start[c+1]] are the vectors of box c in
-    time order."""
+def _box_grid(x, delay, n_vectors, lo, eps, bs, rank, limit):
+    """The partners (vectors v with rank[v] < ``limit``) dealt into boxes of side ``eps`` on
+    (x_v, x_{v+T}), box indices modulo ``bs`` (a power of two): members[start[c]:start[c+1]]
+    are the partners in box c, in time order."""
     ib = bs - 1
     start = np.zeros(bs * bs + 1, dtype=np.int64)
-    cell = np.empty(n_vectors, dtype=np.int32)
+    cell = np.full(n_vectors, -1, dtype=np.int32)
     for v in range(n_vectors):
+        if rank[v] >= limit:
+            continue
         cx = int((x[v] - lo) / eps) & ib
         cy = int((x[v + delay] - lo) / eps) & ib
         c = cx * bs + cy
@@ -321,12 +336,24 @@ def _box_grid(x, delay, n_vectors, lo, eps, bs):
     for c in range(bs * bs):
         start[c + 1] += start[c]
     fill = start[:-1].copy()
-    members = np.empty(n_vectors, dtype=np.int32)
+    members = np.empty(max(start[-1], 1), dtype=np.int32)
     for v in range(n_vectors):
         c = cell[v]
-        members[fill[c]] = v
-        fill[c] += 1
+        if c >= 0:
+            members[fill[c]] = v
+            fill[c] += 1
     return start, members
+
+
+@njit(cache=True)
+def _subset_partners(rank, limit, n_vectors, i, theiler):
+    """#{partners j of reference i}: vectors with rank[j] < ``limit`` outside i's Theiler
+    window |i - j| <= W."""
+    count = min(limit, n_vectors)
+    for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
+        if rank[j] < limit:
+            count -= 1
+    return count
 
 
 @njit(cache=True)
@@ -349,6 +376,53 @@ def _first_coordinate_pairs(x, sorted_first, n_vectors, i, theiler, r):
         if abs(x[j] - x0) < r:
             count -= 1
     return count
+
+
+@njit(cache=True)
+def _first_coordinate_counts(x, sorted_first, n_vectors, i, theiler, block, hist, counts):
+    """counts[b] = #{j outside i's Theiler window: |x_j - x_i| < block[b]} for the block's
+    radii: the values closer than its largest radius are one run of the sorted first
+    coordinate; a short run is scanned and binned (``hist``, as the pair walk bins), a
+    long one gets two binary searches per radius (:func:`_first_coordinate_pairs`)."""
+    rb = block.size
+    r_top = block[rb - 1]
+    x0 = x[i]
+    a = np.searchsorted(sorted_first, x0 - r_top, side="left")
+    while a > 0 and abs(sorted_first[a - 1] - x0) < r_top:
+        a -= 1
+    b = np.searchsorted(sorted_first, x0 + r_top, side="right")
+    while b < n_vectors and abs(sorted_first[b] - x0) < r_top:
+        b += 1
+    if b - a > SCAN_PER_RADIUS * rb:
+        for k in range(rb):
+            counts[k] = _first_coordinate_pairs(x, sorted_first, n_vectors, i, theiler, block[k])
+        return
+    for k in range(rb + 1):
+        hist[k] = 0
+    for s in range(a, b):
+        d = abs(sorted_first[s] - x0)
+        if d < r_top:
+            k = 0
+            while _radius_reached(block, k, d):
+                k += 1
+            hist[k] += 1
+    for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
+        d = abs(x[j] - x0)
+        if d < r_top:
+            k = 0
+            while _radius_reached(block, k, d):
+                k += 1
+            hist[k] -= 1
+    acc = 0
+    for k in range(rb):
+        acc += hist[k]
+        counts[k] = acc
+
+
+@njit(cache=True, inline="always")
+def _radius_reached(block, k, d):
+    """block[k] <= d (False past the block's end)."""
+    return k < block.size and block[k] <= d
 
 
 @njit(cache=True)
@@ -412,39 +486,111 @@ def _box_walk(x, delay, max_m, i, theiler, euclidean, radii, r_top, lo, eps, bs,
     return visited
 
 
+class _FixedMassData(NamedTuple):
+    """The arrays a fixed-mass sum reads: the series, its sorted first coordinate, the
+    reference points in drawing order (``refs``) and each vector's place in that order
+    (``rank``), the radii, the radii the box grids are sided with, and the blocks of radii
+    [lows[c], highs[c])."""
+
+    x: np.ndarray
+    sorted_first: np.ndarray
+    refs: np.ndarray
+    rank: np.ndarray
+    radii: np.ndarray
+    grid_radii: np.ndarray
+    lows: np.ndarray
+    highs: np.ndarray
+
+
+class _FixedMassRules(NamedTuple):
+    """The embedding and the stop rules of a fixed-mass sum (see
+    :func:`fixed_mass_correlation_sum`)."""
+
+    delay: int
+    max_m: int
+    n_vectors: int
+    theiler: int
+    euclidean: bool
+    lo: float
+    bs: int
+    target: int
+    min_refs: int
+    max_visits: int
+    work_limit: int
+    pilot: int
+    saturation: float
+    ref_visits: float
+    min_partners: int
+
+
+class _FixedMassSums(NamedTuple):
+    """What a fixed-mass sum accumulates, per (m, radius): pairs found, the sums of each
+    reference point's C and C^2; per radius: reference points used; per (row, radius) the
+    partners they were compared with (row 0: m = 1, row 1: m >= 2) and the size of the
+    m >= 2 partner set."""
+
+    found: np.ndarray
+    mean: np.ndarray
+    square: np.ndarray
+    used: np.ndarray
+    tested: np.ndarray
+    subset: np.ndarray
+
+
 @njit(cache=True, parallel=True)
-def _fixed_mass(x, delay, max_m, n_vectors, theiler, euclidean, radii, grid_radii, lows,
-                highs, lo, bs, sorted_first, refs, target, min_refs, max_visits, work_limit,
-                pilot, saturation, found, mean, square, used, tested):  # fmt: skip
+def _fixed_mass(data, rules, out):
     """Per block [lows[c], highs[c]) of radii: add reference points refs[0], refs[1], ...
     until found[M-1] at the block's smallest radius reaches ``target`` (and at least
     ``min_refs`` were used; ``pilot`` once C_M there exceeds ``saturation``), or until the
     block's reference points have visited ``max_visits`` vectors (after at least
-    ``pilot`` of them). ``found`` gets the pair counts, ``mean``/``square`` the sums of
-    each reference's C and C^2, ``used[k]`` the reference points of radius k and
-    ``tested[k]`` the partners they were compared with."""
+    ``pilot`` of them). After the ``pilot`` reference points, a block whose reference
+    points visit more than ``ref_visits`` vectors each takes its partners in m >= 2 from the
+    first ``limit`` vectors of the drawing order only (a random subset, at least
+    ``min_partners``), so that each later reference point costs ~``ref_visits``."""
+    x, sorted_first, refs, rank = data.x, data.sorted_first, data.refs, data.rank
+    radii, grid_radii, lows, highs = data.radii, data.grid_radii, data.lows, data.highs
+    delay, max_m, n_vectors, theiler = rules.delay, rules.max_m, rules.n_vectors, rules.theiler
+    euclidean, lo, bs = rules.euclidean, rules.lo, rules.bs
+    target, min_refs, pilot = rules.target, rules.min_refs, rules.pilot
+    saturation = rules.saturation
+    max_visits, work_limit = rules.max_visits, rules.work_limit
+    ref_visits, min_partners = rules.ref_visits, rules.min_partners
+    found, mean, square, used, tested = out.found, out.mean, out.square, out.used, out.tested
+    subsets = out.subset
     for c in prange(lows.size):
         e0, e1 = lows[c], highs[c]
         rb = e1 - e0
         block = radii[e0:e1].copy()
         eps = grid_radii[e1 - 1]
         eps_top = block[rb - 1]
+        limit = n_vectors  # the m >= 2 partners: the vectors of rank < limit
         if max_m > 1:
-            start, members = _box_grid(x, delay, n_vectors, lo, eps, bs)
+            start, members = _box_grid(x, delay, n_vectors, lo, eps, bs, rank, limit)
         else:
             start = np.zeros(2, dtype=np.int64)
             members = np.zeros(1, dtype=np.int32)
         local = np.zeros((max_m, rb + 1), dtype=np.int64)
+        hist1 = np.zeros(rb + 1, dtype=np.int64)
+        counts1 = np.zeros(rb, dtype=np.int64)
         # the block's own sums (written back at the end: no two threads share a line)
         f_found = np.zeros((max_m, rb), dtype=np.int64)
         f_mean = np.zeros((max_m, rb))
         f_square = np.zeros((max_m, rb))
         f_used = np.zeros(rb, dtype=np.int64)
+        f_tested1 = np.zeros(rb, dtype=np.int64)
         f_tested = np.zeros(rb, dtype=np.int64)
         visits = 0
         floor = min(min_refs, pilot)
         need = min_refs
         for a in range(refs.size):
+            if a == PROBE_REFERENCES and max_m > 1:
+                # the first reference points' cost decides the partner subset
+                per_ref = (visits - REFERENCE_COST * a) / a
+                if per_ref > ref_visits:
+                    subset = max(min_partners, int(n_vectors * ref_visits / per_ref))
+                    if subset < limit:
+                        limit = subset
+                        start, members = _box_grid(x, delay, n_vectors, lo, eps, bs, rank, limit)
             if a >= floor:
                 # above any scaling region (C_M already large at the block's smallest
                 # radius) the pilot's reference points suffice
@@ -462,7 +608,10 @@ def _fixed_mass(x, delay, max_m, n_vectors, theiler, euclidean, radii, grid_radi
             if f_used[0] >= need and f_found[max_m - 1, 0] >= target:
                 break
             i = refs[a]
-            partners = n_vectors - (min(i, theiler) + min(n_vectors - 1 - i, theiler) + 1)
+            partners1 = n_vectors - (min(i, theiler) + min(n_vectors - 1 - i, theiler) + 1)
+            partners = partners1
+            if limit < n_vectors:
+                partners = _subset_partners(rank, limit, n_vectors, i, theiler)
             # a reference point's fixed cost (its 9 boxes, binary searches, sums) counts
             # as REFERENCE_COST visits, so that the cap bounds the work at small radii too
             visits += REFERENCE_COST
@@ -475,16 +624,21 @@ def _fixed_mass(x, delay, max_m, n_vectors, theiler, euclidean, radii, grid_radi
                                     local)  # fmt: skip
             for b in range(rb):
                 f_used[b] += 1
+                f_tested1[b] += partners1
                 f_tested[b] += partners
+            if partners1 > 0:
+                inv = 1.0 / partners1
+                _first_coordinate_counts(x, sorted_first, n_vectors, i, theiler, block, hist1,
+                                         counts1)  # fmt: skip
+                for b in range(rb):
+                    n1 = counts1[b]
+                    f_found[0, b] += n1
+                    f = n1 * inv
+                    f_mean[0, b] += f
+                    f_square[0, b] += f * f
             if partners <= 0:
                 continue
             inv = 1.0 / partners
-            for b in range(rb):
-                n1 = _first_coordinate_pairs(x, sorted_first, n_vectors, i, theiler, block[b])
-                f_found[0, b] += n1
-                f = n1 * inv
-                f_mean[0, b] += f
-                f_square[0, b] += f * f
             for m in range(1, max_m):
                 acc = 0
                 for b in range(rb):
@@ -494,8 +648,10 @@ def _fixed_mass(x, delay, max_m, n_vectors, theiler, euclidean, radii, grid_radi
                     f_mean[m, b] += f
                     f_square[m, b] += f * f
         for b in range(rb):
+            subsets[e0 + b] = limit
             used[e0 + b] = f_used[b]
-            tested[e0 + b] = f_tested[b]
+            tested[0, e0 + b] = f_tested1[b]
+            tested[1, e0 + b] = f_tested[b]
             for m in range(max_m):
                 found[m, e0 + b] = f_found[m, b]
                 mean[m, e0 + b] = f_mean[m, b]
@@ -782,7 +938,15 @@ def fixed_mass_correlation_sum(
     TISEAN's box-assisted search, a 2-D grid of boxes of side the block's largest radius
     on the first two delay coordinates
     (x_i, x_{i+T}), so a reference point visits ~N C_2(r) vectors, not N C_1(r); the
-    m = 1 counts come from binary searches in the sorted series. Blocks where C at the
+    m = 1 counts come from the sorted series (a scan of the run closer than the block's
+    largest radius, or binary searches when that run is long). At large radii that
+    neighbourhood is most of the record, so a block whose first ``PROBE_REFERENCES``
+    reference points visited more than max_visits / min_references vectors each takes
+    its m >= 2 partners from a random subset only (the first P vectors of the drawing
+    order, P >= min_references, so that the partners' sampling adds no more variance than
+    the reference points'; TISEAN's d2 likewise pairs a growing random subset with
+    itself), sized so that a reference point costs ~max_visits / min_references; the m = 1
+    counts keep every vector. Blocks where C at the
     top dimension already exceeds ``saturation`` at the block's smallest radius (near the
     attractor's diameter, above any scaling region) need only ``PILOT_REFERENCES``. The
     pursuit of the target stops once a block's reference points (at least the
@@ -793,9 +957,11 @@ def fixed_mass_correlation_sum(
     data, whose top dimension has few pairs even where m = 1 has many; such radii keep
     fewer pairs and ``errors`` say so. At radius r_k with K_k reference points i,
 
-        C_m(r_k) = sum_i #{j: |i - j| > W, ||y_i - y_j||_m < r_k} / sum_i #{j: |i - j| > W},
+        C_m(r_k) = sum_i #{j in P: |i - j| > W, ||y_i - y_j||_m < r_k}
+                   / sum_i #{j in P: |i - j| > W}
 
-    an unbiased estimate of the all-pairs C of :func:`correlation_sum`. Its standard error
+    (P the block's partners: every vector, or its subset), an unbiased estimate of the
+    all-pairs C of :func:`correlation_sum`. Its standard error
     (``errors``) is the larger of the scatter of the reference points' own C over
     sqrt(K_k) and the Poisson floor C / sqrt(pairs) (Theiler 1990). ``counts`` holds
     C * n_pairs rounded, so every consumer of :class:`CorrelationSum` reads it as usual;
@@ -835,23 +1001,39 @@ def fixed_mass_correlation_sum(
     mean = np.zeros(shape)
     square = np.zeros(shape)
     used = np.zeros(radii.size, dtype=np.int64)
-    tested = np.zeros(radii.size, dtype=np.int64)
     euclidean = norm == "euclidean"
     # the kernel sides the grid with the block's largest radius (raised to the floor)
     grid_radii = np.maximum(radii, grid_floor)
 
-    _fixed_mass(
-        x, delay, max_m, n_vectors, theiler, euclidean, radii, grid_radii, lows, highs, lo,
-        bs, sorted_first, refs, int(target_pairs), int(min_references), int(max_visits),
-        int(WORK_LIMIT * max_visits), PILOT_REFERENCES, float(saturation), found, mean,
-        square, used, tested,
+    rank = np.empty(n_vectors, dtype=np.int64)
+    rank[refs] = np.arange(n_vectors)
+    data = _FixedMassData(x, sorted_first, refs, rank, radii, grid_radii, lows, highs)
+    ref_visits = float(max_visits) / float(min_references)
+    rules = _FixedMassRules(
+        int(delay), max_m, int(n_vectors), int(theiler), euclidean, lo, bs, int(target_pairs),
+        int(min_references), int(max_visits), int(WORK_LIMIT * max_visits), PILOT_REFERENCES,
+        float(saturation), ref_visits, int(min(n_vectors, min_references)),
     )  # fmt: skip
+    sums = _FixedMassSums(
+        found, mean, square, used, np.zeros((2, radii.size), dtype=np.int64),
+        np.zeros(radii.size, dtype=np.int64),
+    )  # fmt: skip
+    _fixed_mass(data, rules, sums)
+    # m = 1 is compared with every vector, m >= 2 with the block's partner subset
+    tested = np.vstack([sums.tested[0], np.repeat(sums.tested[1:], max_m - 1, axis=0)])
     k_refs = used.astype(np.float64)
     C = found / np.maximum(tested.astype(np.float64), 1.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         f_mean = mean / k_refs
         scatter = np.sqrt(np.maximum(square / k_refs - f_mean**2, 0.0) / np.maximum(k_refs - 1, 1))
         poisson = np.where(found > 0, C / np.sqrt(found), np.inf)
+        # a partner subset of P of the N vectors is shared by all K reference points of its
+        # block: its sampling error is common to them (absent from their scatter), of the
+        # same size per point, so the scatter of the mean grows by sqrt(1 + K (1/P - 1/N))
+        # (finite-population correction: none for the whole record)
+        subset = sums.subset.astype(np.float64)
+        shared = np.sqrt(1.0 + k_refs * (1.0 / subset - 1.0 / n_vectors))
+        scatter[1:] *= shared
     errors = np.maximum(scatter, poisson)
     counts = np.minimum(np.rint(C * n_pairs), n_pairs).astype(np.int64)
     keep = dims - 1
@@ -872,4 +1054,5 @@ def fixed_mass_correlation_sum(
         c_errors=errors[keep],
         references=used.copy(),
         method="fixed_mass",
+        partners=sums.subset.copy(),
     )

@@ -81,8 +81,9 @@ class AnalysisConfig:
 
     ``delay``/``theiler``: override the automatic choices (samples). ``n_radii`` log-spaced
     radii from the data's nearest-neighbour scale to its diameter. The correlation sums
-    use every delay vector of the record as a partner and add reference points per block
-    of radii until m = ``max_dim`` has ``pairs_per_radius`` pairs (and at least
+    use every delay vector of the record as a partner (in m >= 2 a random subset of them
+    at large radii, where a neighbourhood is most of the record) and add reference points
+    per block of radii until m = ``max_dim`` has ``pairs_per_radius`` pairs (and at least
     ``min_references`` reference points were used;
     :func:`~chaosmeas.analysis.correlation.fixed_mass_correlation_sum`);
     ``pairs_per_radius=None`` counts every pair exactly (O(N^2): ``--preset accurate``),
@@ -233,6 +234,7 @@ class Analysis:
                 "pairs_per_radius": self.config.pairs_per_radius,
                 "reference_points": _floats(cs.references) if cs.references is not None else None,
                 "pairs_top_dimension": _floats(cs.support[-1]),
+                "partners": _floats(cs.partners) if cs.partners is not None else None,
                 "stride": int(self.stride),
                 "effective_rate_hz": rate / self.stride if rate else None,
                 "delay_vectors_span_samples": int(

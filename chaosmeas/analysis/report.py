@@ -433,9 +433,18 @@ def numbers_table(analysis, series: Series | None = None) -> list[tuple[str, str
     text = f"{int(cs.n_vectors)} delay vectors, {cs.norm} norm, m = 1..{int(cs.dimensions[-1])}"
     if cs.method == "fixed_mass":
         text += (
-            f"; every vector a partner, up to {cs.n_reference} reference points per radius "
+            f"; up to {cs.n_reference} reference points per radius "
             f"(until {int(cs.support[-1].max())} pairs at most in m = {int(cs.dimensions[-1])})"
         )
+        subset = cs.partners is not None and int(cs.partners.min()) < int(cs.n_vectors)
+        if subset:
+            r_subset = number(cs.radii[cs.partners < cs.n_vectors][0])
+            text += (
+                f", compared with every vector below r = {r_subset} {unit}, from there on "
+                f"with a random subset of at least {int(cs.partners.min())} (m >= 2)"
+            )
+        else:
+            text += ", compared with every vector"
     elif cs.n_reference is not None:
         text += (
             f"; exact up to r = {number(cs.subsample_radius)} {unit}, above from "
