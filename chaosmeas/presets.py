@@ -13,9 +13,10 @@ Analysis (``chaosmeas analyse-file --preset``), errors |D2 - reference| for the 
   per radius (TISEAN d2's default) and at least 300 reference points, 19 surrogates; the
   rank test can only reach p = 0.05.
 * ``default`` (= the pipeline's own defaults): every delay vector of the record is a
-  partner (at large radii a random subset in m >= 2), reference points are added until 5000 pairs per radius (at least 1000), 100
-  radii, 19 surrogates. Hénon, N = 2*10^4, four seeds: D2 within 0.005 of the all-pairs
-  value (1000 pairs and 300 reference points: within 0.03).
+  partner (at large radii a random subset in m >= 2), reference points are added until
+  5000 pairs per radius (at least 1000), 100 radii, 19 surrogates. Hénon, N = 2*10^4,
+  four seeds: D2 within 0.005 of the all-pairs value (1000 pairs and 300 reference
+  points: within 0.03).
 * ``accurate``: exact all-pairs counts (O(N^2)) on the first 3*10^4 samples, 200 radii, 99
   surrogates (p down to 0.01): the oracle the fixed-mass sums are checked against.
 
