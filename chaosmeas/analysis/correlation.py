@@ -337,12 +337,14 @@ def _box_grid(x, delay, n_vectors, lo, eps, bs, rank, limit):
         start[c + 1] += start[c]
     fill = start[:-1].copy()
     members = np.empty(max(start[-1], 1), dtype=np.int32)
+    first = np.empty(max(start[-1], 1))
     for v in range(n_vectors):
         c = cell[v]
         if c >= 0:
             members[fill[c]] = v
+            first[fill[c]] = x[v]
             fill[c] += 1
-    return start, members
+    return start, members, first
 
 
 @njit(cache=True)
@@ -427,7 +429,7 @@ def _radius_reached(block, k, d):
 
 @njit(cache=True)
 def _box_walk(x, delay, max_m, i, theiler, euclidean, radii, r_top, lo, eps, bs, start,
-              members, local):  # fmt: skip
+              members, first, local):  # fmt: skip
     """local[k, b] += pairs (i, j), j outside i's Theiler window, with d_{k+1}(i, j) in bin b
     (b = #radii <= d), for m = 2, 3, ... while d_m < r_top (<= eps). Returns the vectors
     visited."""
@@ -442,10 +444,10 @@ def _box_walk(x, delay, max_m, i, theiler, euclidean, radii, r_top, lo, eps, bs,
             c = (ax & ib) * bs + (ay & ib)
             visited += start[c + 1] - start[c]
             for s in range(start[c], start[c + 1]):
-                j = members[s]
-                g0 = abs(x[j] - x0)
+                g0 = abs(first[s] - x0)
                 if g0 >= r_top:
                     continue
+                j = members[s]
                 g1 = abs(x[j + delay] - x1)
                 if g1 >= r_top or abs(j - i) <= theiler:
                     continue
@@ -565,10 +567,11 @@ def _fixed_mass(data, rules, out):
         eps_top = block[rb - 1]
         limit = n_vectors  # the m >= 2 partners: the vectors of rank < limit
         if max_m > 1:
-            start, members = _box_grid(x, delay, n_vectors, lo, eps, bs, rank, limit)
+            start, members, first = _box_grid(x, delay, n_vectors, lo, eps, bs, rank, limit)
         else:
             start = np.zeros(2, dtype=np.int64)
             members = np.zeros(1, dtype=np.int32)
+            first = np.zeros(1)
         local = np.zeros((max_m, rb + 1), dtype=np.int64)
         hist1 = np.zeros(rb + 1, dtype=np.int64)
         counts1 = np.zeros(rb, dtype=np.int64)
@@ -590,7 +593,9 @@ def _fixed_mass(data, rules, out):
                     subset = max(min_partners, int(n_vectors * ref_visits / per_ref))
                     if subset < limit:
                         limit = subset
-                        start, members = _box_grid(x, delay, n_vectors, lo, eps, bs, rank, limit)
+                        start, members, first = _box_grid(
+                            x, delay, n_vectors, lo, eps, bs, rank, limit
+                        )
             if a >= floor:
                 # above any scaling region (C_M already large at the block's smallest
                 # radius) the pilot's reference points suffice
@@ -620,7 +625,7 @@ def _fixed_mass(data, rules, out):
                     for b in range(rb):
                         local[m, b] = 0
                 visits += _box_walk(x, delay, max_m, i, theiler, euclidean, block,
-                                    eps_top, lo, eps, bs, start, members,
+                                    eps_top, lo, eps, bs, start, members, first,
                                     local)  # fmt: skip
             for b in range(rb):
                 f_used[b] += 1
