@@ -39,3 +39,23 @@ def test_denoised_white_noise_is_not_made_chaotic():
 def test_unknown_denoise_method_is_refused():
     with pytest.raises(InputError, match="denoise must be one of"):
         analyse(henon(2000, seed=1)[:, 0], config=AnalysisConfig(denoise="median"))
+
+
+def test_the_recurrence_picture_shows_the_record_its_rqa_measured():
+    # with --denoise the RQA is computed on the cleaned record: the picture must draw that
+    # record (its recurrence rate at the RQA's radius is the RQA's), not the raw one
+    from chaosmeas.analysis import figures
+    from chaosmeas.analysis.recurrence import recurrence_quantification
+    from chaosmeas.io import Series
+
+    noisy = add_observational_noise(henon(3000, seed=1)[:, 0], 0.05, 11)
+    result = analyse(
+        noisy, config=AnalysisConfig(max_dim=6, surrogates="never", denoise="projective")
+    )
+    window, m, delay, _ = figures.recurrence_window(result, Series(noisy))
+    rqa = result.recurrence
+    drawn = recurrence_quantification(window, m, delay, radius=rqa.radius)
+    assert drawn.recurrence_rate == pytest.approx(rqa.recurrence_rate, rel=1e-9)
+    raw = recurrence_quantification(noisy[: window.size], m, delay, radius=rqa.radius)
+    # (the raw record, which the picture drew before, gives another rate at that radius)
+    assert raw.recurrence_rate != pytest.approx(rqa.recurrence_rate, rel=1e-3)

@@ -378,6 +378,25 @@ def embedding_dimension_panel(analysis, series: Series):
     return figure
 
 
+def recurrence_window(analysis, series: Series) -> tuple[np.ndarray, int, int, int] | None:
+    """The record the analysis' RQA was computed on (denoised when the analysis denoised
+    it, thinned by its stride), cut to the standard window: (window, m, delay, number of
+    delay vectors of the whole thinned record); None when the record is too short."""
+    stride = int(getattr(analysis, "stride", 1) or 1)
+    reduction = getattr(analysis, "noise_reduction", None)
+    source = series.values if reduction is None else reduction.cleaned
+    x = np.asarray(source, dtype=float)[::stride]
+    delay = max(1, round(int(analysis.delay.samples) / stride))
+    cao = getattr(analysis, "embedding", None)
+    m = standard_dimension(
+        analysis.dimension.embedding_dimension, getattr(cao, "embedding_dimension", None)
+    )
+    window = standard_window(x, m, delay)
+    if window is None:
+        return None
+    return window, m, delay, x.size - (m - 1) * delay
+
+
 def recurrence_panel(analysis, series: Series):
     """The recurrence plot (Eckmann, Kamphorst & Ruelle 1987; Marwan et al., Phys. Rep. 438,
     237 (2007)) of the standard window of the analysis' delay vectors
@@ -389,17 +408,12 @@ def recurrence_panel(analysis, series: Series):
 
     if series is None:
         return None
-    stride = int(getattr(analysis, "stride", 1) or 1)
-    x = np.asarray(series.values, dtype=float)[::stride]
-    delay = max(1, round(int(analysis.delay.samples) / stride))
-    cao = getattr(analysis, "embedding", None)
-    m = standard_dimension(
-        analysis.dimension.embedding_dimension, getattr(cao, "embedding_dimension", None)
-    )
-    window = standard_window(x, m, delay)
-    if window is None:
+    found = recurrence_window(analysis, series)
+    if found is None:
         return None
-    n_vectors, shown = x.size - (m - 1) * delay, window.size - (m - 1) * delay
+    window, m, delay, n_vectors = found
+    shown = window.size - (m - 1) * delay
+    stride = int(getattr(analysis, "stride", 1) or 1)
     rqa = getattr(analysis, "recurrence", None)  # its radius: no second distance quantile
     threshold = {"radius": rqa.radius} if rqa is not None else {"recurrence_rate": STANDARD_RATE}
     picture = recurrence_image(window, m, delay, max_points=STANDARD_WINDOW, **threshold)
