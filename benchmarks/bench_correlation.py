@@ -27,6 +27,7 @@ import argparse
 import importlib.util
 import json
 import os
+import re
 import resource
 import subprocess
 import sys
@@ -43,6 +44,20 @@ N_RADII = 100
 TIMEOUT_S = 240
 TREE_TIMEOUT_S = 120
 REFERENCE_D2 = {"henon": 1.22, "lorenz": 2.05}
+# seeds of the reference-point order each fixed-mass setting is run with
+FM_SEEDS = 5
+
+
+def _fixed_mass_options(method: str) -> dict:
+    """``fm5000r1000v300000`` -> target_pairs=5000, min_references=1000, max_visits=3e5."""
+    match = re.fullmatch(r"fm(\d+)(?:r(\d+))?(?:v(\d+))?", method)
+    if match is None:
+        raise ValueError(method)
+    target, refs, visits = match.groups()
+    options = dict(target_pairs=int(target), min_references=int(refs) if refs else 1000)
+    if visits:
+        options["max_visits"] = int(visits)
+    return options
 
 
 def series(system: str, n: int) -> tuple[np.ndarray, int]:
@@ -148,14 +163,19 @@ def run_case(system: str, n: int, method: str, cap: str) -> dict:
         cs = correlation_sum(x, DIMS, delay, radii=radii, theiler=theiler)
         counts = cs.counts
     elif method.startswith("fm"):
-        # fm<pairs>[r<min references>]: fixed-mass sums with that target
-        target, _, refs = method[2:].partition("r")
-        cs = fixed_mass_correlation_sum(
-            x, DIMS, delay, radii=radii, theiler=theiler, target_pairs=int(target),
-            min_references=int(refs) if refs else 1000, seed=0,
-        )  # fmt: skip
+        # fm<pairs>r<min references>[v<max visits>]: fixed-mass sums with those settings,
+        # once per seed of the reference order (FM_SEEDS), timed over all of them
+        options = _fixed_mass_options(method)
+        runs = [
+            fixed_mass_correlation_sum(
+                x, DIMS, delay, radii=radii, theiler=theiler, seed=seed, **options
+            )
+            for seed in range(FM_SEEDS)
+        ]
+        cs = runs[0]
         counts = None
         result["n_reference"] = cs.n_reference
+        result["runs"] = runs
     elif method in ("ckdtree", "sklearn"):
         counts = _tree_counts(x, delay, radii, theiler, method)
     elif method == "nolds":
@@ -167,6 +187,10 @@ def run_case(system: str, n: int, method: str, cap: str) -> dict:
         raise ValueError(method)
     result["wall_s"] = time.perf_counter() - wall
     result["cpu_s"] = time.process_time() - cpu
+    runs = result.pop("runs", None)
+    if runs is not None:
+        result["wall_s"] /= len(runs)
+        result["cpu_s"] /= len(runs)
     result["traced_MB"] = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
     result["rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - rss0
@@ -182,6 +206,8 @@ def run_case(system: str, n: int, method: str, cap: str) -> dict:
         from chaosmeas.analysis.dimension import correlation_dimension
 
         est = correlation_dimension(cs)
+        if runs is not None:
+            result["d2_seeds"] = [correlation_dimension(run).value for run in runs]
         result["d2"] = est.value
         result["d2_m"] = est.embedding_dimension
         result["d2_pm"] = est.uncertainty
@@ -316,50 +342,56 @@ def main() -> None:
 def fixed_mass_table(before: Path | None = None) -> None:
     """Fixed-mass sums against exact all-pairs sums: time, memory and D2, one run.
 
-    ``fm`` is the fixed-mass sum with chaosmeas' defaults (AnalysisConfig: 5000 pairs per
-    radius, 1000 reference points, the function's visit cap); with ``before`` the same
-    call is also timed on that checkout (the previous implementation), same machine,
-    same run.
+    Each fixed-mass setting runs with FM_SEEDS seeds of the reference-point order on the same
+    record and radii; the table gives the mean time per sum, the D2 of seed 0 and the largest
+    abs(D2 - all pairs) over the seeds (the estimate's sampling error, which a single seed
+    hides). ``fm5000r1000`` is the pipeline's default (AnalysisConfig: 5000 pairs per radius,
+    >= 1000 reference points, the function's visit cap of 10^6 per block); with ``before``
+    the default is also timed on that checkout (same machine, same run).
     """
     lines = [
-        "Fixed-mass correlation sums (every vector a partner; reference points added per",
-        "block of 8 radii until the target pairs at m = 10) vs exact all-pairs counting;",
-        "m = 1..10, 100 radii up to the diameter, max norm, W = 2T, seed 0",
+        "Fixed-mass correlation sums (reference points added per block of 8 radii until the",
+        "target pairs at m = 10, partners subsampled at large radii) vs exact all-pairs",
+        "counting; m = 1..10, 100 radii up to the diameter, max norm, W = 2T;",
+        f"fixed-mass settings: mean over {FM_SEEDS} seeds of the reference order; method",
+        "fm<pairs>r<min references>[v<max visits per block>]",
         f"machine: {os.cpu_count()} cores; load average at start "
         f"{' '.join(f'{v:.1f}' for v in os.getloadavg())} (shared: times are upper bounds)",
         f"code: {'before = ' + str(before) + ', ' if before else ''}after = {ROOT}",
         "",
-        f"{'system':8} {'N':>9} {'method':16} {'wall_s':>8} {'cpu_s':>8} {'rss_MB':>7} "
-        f"{'refs':>6} {'D2':>7} {'+-':>6} {'|D2 - exact|':>12}",
+        f"{'system':8} {'N':>9} {'method':22} {'wall_s':>8} {'cpu_s':>8} {'rss_MB':>7} "
+        f"{'refs':>6} {'D2':>7} {'+-':>6} {'max|D2 - exact|':>15}",
     ]
     print("\n".join(lines), flush=True)
     runs = [("", ROOT)] + ([("before ", before)] if before else [])
+    settings = ("fm1000r300", "fm5000r1000v300000", "fm5000r1000", "fm20000r4000v4000000")
     cases = [
-        ("henon", 50_000, ("chaosmeas", "fm5000")),
-        ("lorenz", 20_000, ("chaosmeas", "fm5000")),
-        ("henon", 1_000_000, ("fm5000",)),
+        ("henon", 50_000, ("chaosmeas", *settings)),
+        ("lorenz", 20_000, ("chaosmeas", *settings)),
+        ("henon", 1_000_000, ("fm5000r1000",)),
     ]
     for system, n, methods in cases:
         exact_d2 = None
         for method in methods:
-            for tag, root in runs if method != "chaosmeas" else runs[:1]:
-                r = spawn(system, n, method, "all", timeout=900, root=root)
+            for tag, root in runs if method == "fm5000r1000" else runs[:1]:
+                r = spawn(system, n, method, "all", timeout=1800, root=root)
                 name = tag + ("all pairs" if method == "chaosmeas" else method)
                 if r.get("timeout") or r.get("error"):
-                    line = f"{system:8} {n:>9} {name:16} failed {r.get('error', 'timeout')!r}"
+                    line = f"{system:8} {n:>9} {name:22} failed {r.get('error', 'timeout')!r}"
                 else:
                     if method == "chaosmeas":
                         exact_d2 = r.get("d2")
+                    seeds = [v for v in r.get("d2_seeds", [r.get("d2")]) if v is not None]
                     diff = (
-                        abs(r["d2"] - exact_d2)
-                        if exact_d2 is not None and r.get("d2") is not None
+                        max(abs(v - exact_d2) for v in seeds)
+                        if exact_d2 is not None and seeds
                         else None
                     )
                     line = (
-                        f"{system:8} {n:>9} {name:16} {r['wall_s']:8.2f} {r['cpu_s']:8.2f} "
+                        f"{system:8} {n:>9} {name:22} {r['wall_s']:8.2f} {r['cpu_s']:8.2f} "
                         f"{r['rss_MB']:7.0f} {_fmt(r.get('n_reference', ''), '6d'):>6} "
                         f"{_fmt(r.get('d2'), '7.4f'):>7} {_fmt(r.get('d2_pm'), '6.3f'):>6} "
-                        f"{_fmt(diff, '12.4f'):>12}"
+                        f"{_fmt(diff, '15.4f'):>15}"
                     )
                 print(line, flush=True)
                 lines.append(line)
