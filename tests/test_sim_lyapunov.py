@@ -181,15 +181,6 @@ def test_autonomous_model_b_has_a_trivial_zero_exponent_and_the_rest_is_lambda1(
     assert sum(math.isinf(e) for e in spectrum.exponents) >= 1
 
 
-def test_tangent_step_does_not_change_lambda1():
-    model = _model_a(1.26)
-    a = lyapunov_spectrum(model, [0.0, 1.0], periods=60, transient_periods=50)
-    b = lyapunov_spectrum(model, [0.0, 1.0], periods=60, transient_periods=50, tangent_step=0.003)
-    # RK4's error in the tangent must stay far below the smallest uncertainty a scan
-    # reports (~1e-5 per unit time)
-    assert abs(a.lambda1 - b.lambda1) < 1e-6
-
-
 # ---------------------------------------------------------------------------------------
 # check (2): divergence of two nearby trajectories
 

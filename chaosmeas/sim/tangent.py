@@ -1,0 +1,693 @@
+"""The tangent flow integrated with the state, under the engine's error control.
+
+The Lyapunov exponents of :mod:`chaosmeas.sim.lyapunov` need the variational equations
+dQ/dt = J(y(t), modes) Q (Jacobians of :mod:`chaosmeas.sim.variational`) along the
+engine's trajectory. Here they are integrated inside one compiled driver together with
+the state, with the engine's own parts:
+
+* the state takes exactly the engine's steps (:func:`chaosmeas.sim.integrator.attempt_step`,
+  the same step-size control :func:`~chaosmeas.sim.integrator.next_step_size`, the same
+  events on the same dense output and the same closed-form stick phases), so its
+  trajectory is the one :func:`chaosmeas.sim.engine.simulate` computes;
+* the tangent columns take the same Runge-Kutta stages: the stage derivative of a column
+  is J(y_s) Q_s with y_s the state's stage value, i.e. the Runge-Kutta method applied to
+  the augmented system (y, Q) (Hairer, Norsett & Wanner, *Solving ODEs I*, II.5 and the
+  variational equation I.14). Their dense output is the state's continuous extension
+  applied column by column (:func:`~chaosmeas.sim.integrator.fill_dense`);
+* optionally (``tangent_error``) the tangent columns enter the error norm too (Hairer's
+  err over all m + m k components, the columns being orthonormal after every step);
+* at every located transition Q <- S Q with the saltation matrix S (Mueller 1995; Leine &
+  Nijmeijer 2004, eq. 7.23) of :func:`chaosmeas.sim.variational.saltation`;
+* Gram-Schmidt (modified, twice) at the end of every step and at every event, log R_ii
+  accumulated per direction (Benettin et al. 1980). The running sums at the sample times
+  the caller asks for are read from the dense output of Q (a QR of Q(t_s) on a copy), so
+  the samples do not cut the steps.
+
+The tableau enters the tangent stages only through the arrays (A, b, e) handed to
+:func:`tangent_stages`, so another explicit Runge-Kutta pair plugs in with its own rows.
+
+A stick makes S singular: the column that collapses there (|R_ii| below COLLAPSE_TOL
+times the size of S) is dropped (exponent minus infinity). For an autonomous model the
+first column is held on the flow f(y) at every QR (its exponent is the trivial 0).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from chaosmeas.errors import InputError, SimulationError
+from chaosmeas.sim import dynamics, events, integrator, variational
+from chaosmeas.sim.compiled import announce_compilation, refresh_if_sources_changed
+from chaosmeas.sim.dynamics import (
+    decide_initial_modes,
+    forces,
+    kernel_model,
+    new_phase,
+    phase_stale,
+    resolve,
+    snap,
+    stuck_mask,
+    update_phase,
+)
+from chaosmeas.sim.engine import (
+    DONE,
+    ERR_BREAKAWAY,
+    ERR_CHATTER,
+    ERR_MAX_STEPS,
+    ERR_NONFINITE,
+    ERR_STIFF,
+    ERR_UNDERFLOW,
+    IntegratorOptions,
+    simulate,
+    slowest_period,
+)
+from chaosmeas.sim.events import (
+    first_slip_event,
+    first_stuck_release,
+    new_scratch,
+    sample_reactions,
+    stuck_breakaway,
+)
+from chaosmeas.sim.integrator import (
+    DP_A,
+    DP_DENSE_ROWS,
+    DP_STAGES,
+    E1,
+    E3,
+    E4,
+    E5,
+    E6,
+    E7,
+    attempt_step,
+    dense_value,
+    fill_dense,
+    kernel_tolerances,
+    new_stepper,
+    next_step_size,
+)
+from chaosmeas.sim.models import friction
+from chaosmeas.sim.models.friction import dmu_slip
+from chaosmeas.sim.models.paper import StickSlipModel
+from chaosmeas.sim.variational import (
+    flow,
+    projected_inverse_mass,
+    saltation,
+    workspace,
+)
+
+# |R_ii| below this (relative to the saltation matrix's size) right after a stick: the
+# direction collapsed onto the constraint (exact zero up to round-off, ~1e-16)
+COLLAPSE_TOL = 1e-8
+# the error weights of DP5(4) (b - b_hat) as a row over the stages, for the tangent norm
+DP_E = np.array([E1, 0.0, E3, E4, E5, E6, E7])
+# the weights b of the solution: DP5's last stage row (FSAL)
+DP_B = DP_A[DP_STAGES - 1].copy()
+
+
+# ---------------------------------------------------------------------------------------
+# compiled pieces: tangent stages, Gram-Schmidt, saltation on the columns
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def phase_jacobian(g, fp, fcode, v0, vs, lin, slip_dir, modes, y, jac):
+    """jac <- the Jacobian at y of the assembled phase's vector field
+    (:func:`chaosmeas.sim.dynamics.phase_field`): p' = lin y + drive cos(eta t) + const
+    + sum_j slip_dir[j] mu_j(s_j v_r,j), so d p'/d y = lin + sum over slipping contacts of
+    slip_dir[j] mu_j' s_j vs G_j (on the p columns), and d q'/d p = I. The same matrix
+    as :func:`chaosmeas.sim.variational.jacobian_at`, from the operators the stages use
+    (the arrays one by one, see :func:`chaosmeas.sim.integrator.attempt_step`)."""
+    n = g.shape[1]
+    m = 2 * n
+    for i in range(n):
+        for col in range(m):
+            jac[2 * i, col] = 0.0
+            jac[2 * i + 1, col] = lin[i, col]
+        jac[2 * i, 2 * i + 1] = 1.0
+    for j in range(g.shape[0]):
+        s_j = modes[j]
+        if s_j == 0:
+            continue
+        w = 0.0
+        for col in range(n):
+            w += g[j, col] * y[2 * col + 1]
+        slope = dmu_slip(fcode, fp, s_j * (vs * w - v0)) * s_j * vs
+        for i in range(n):
+            coeff = slip_dir[j, i] * slope
+            for col in range(n):
+                jac[2 * i + 1, 2 * col + 1] += coeff * g[j, col]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def tangent_stages(
+    g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, a, qt, kc, kq, q_stage, y_s, jac
+):
+    """Stage derivatives of the tangent columns for the step of size h from (y, Q).
+
+    g ... slip_dir: the model's contacts and friction law and the assembled phase's
+    operators (see :func:`phase_jacobian`); ks: the state's stage derivatives of the same
+    step (rows), a: the tableau's stage matrix; qt[c] is column c of Q (c < kc),
+    kq[c, st] <- J(y_st) (Q_c + h sum_j a[st, j] kq[c, j]) with
+    y_st = y + h sum_j a[st, j] ks[j] the state's stage value."""
+    m = y.size
+    n_stages = ks.shape[0]
+    for st in range(n_stages):
+        for i in range(m):
+            acc = 0.0
+            for prior in range(st):
+                acc += a[st, prior] * ks[prior, i]
+            y_s[i] = y[i] + h * acc
+        phase_jacobian(g, fp, fcode, v0, vs, lin, slip_dir, modes, y_s, jac)
+        for c in range(kc):
+            for i in range(m):
+                acc = 0.0
+                for prior in range(st):
+                    acc += a[st, prior] * kq[c, prior, i]
+                q_stage[i] = qt[c, i] + h * acc
+            for i in range(m):
+                acc = 0.0
+                for col in range(m):
+                    acc += jac[i, col] * q_stage[col]
+                kq[c, st, i] = acc
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def tangent_update(h, qt, kc, kq, b, e, q_new, rtol, atol):
+    """q_new[c] <- Q_c + h sum_j b[j] kq[c, j]; returns the sum of the squared scaled
+    errors h sum_j e[j] kq[c, j] / (atol + rtol max(|Q|, |Q_new|)) over the columns."""
+    m = qt.shape[1]
+    n_stages = kq.shape[1]
+    err2 = 0.0
+    for c in range(kc):
+        for i in range(m):
+            acc = 0.0
+            est = 0.0
+            for st in range(n_stages):
+                acc += b[st] * kq[c, st, i]
+                est += e[st] * kq[c, st, i]
+            q_new[c, i] = qt[c, i] + h * acc
+            scale = atol + rtol * max(abs(qt[c, i]), abs(q_new[c, i]))
+            err2 += (h * est / scale) ** 2
+    return err2
+
+
+@njit(cache=True, error_model="numpy")
+def gram_schmidt(q, k, sums, collapse_tol):
+    """Orthonormalise the rows 0..k-1 of q (the tangent columns; modified Gram-Schmidt,
+    twice) and add log |R_ii| to sums[i]. A row whose norm falls below collapse_tol times
+    its norm before orthogonalisation is dropped (later rows shift up). Returns the new
+    number of rows."""
+    m = q.shape[1]
+    i = 0
+    while i < k:
+        before = 0.0
+        for r in range(m):
+            before += q[i, r] * q[i, r]
+        before = math.sqrt(before)
+        for _ in range(2):
+            for c in range(i):
+                dot = 0.0
+                for r in range(m):
+                    dot += q[c, r] * q[i, r]
+                for r in range(m):
+                    q[i, r] -= dot * q[c, r]
+        norm = 0.0
+        for r in range(m):
+            norm += q[i, r] * q[i, r]
+        norm = math.sqrt(norm)
+        if norm <= collapse_tol * before or norm < 1e-300:
+            for c in range(i, k - 1):
+                sums[c] = sums[c + 1]
+                for r in range(m):
+                    q[c, r] = q[c + 1, r]
+            sums[k - 1] = 0.0
+            k -= 1
+            continue
+        for r in range(m):
+            q[i, r] /= norm
+        sums[i] += math.log(norm)
+        i += 1
+    return k
+
+
+@njit(cache=True, error_model="numpy")
+def set_flow_column(mdl, t, y, modes, q, vwork, reference_norm):
+    """Row 0 of q <- f(t, y) / reference_norm (the propagated flow direction, exactly).
+    Returns |f(t, y)|."""
+    fy = vwork[6]
+    flow(mdl, t, y, modes, vwork, fy)
+    norm = 0.0
+    for i in range(y.size):
+        norm += fy[i] * fy[i]
+    norm = math.sqrt(norm)
+    for i in range(y.size):
+        q[0, i] = fy[i] / reference_norm
+    return norm
+
+
+@njit(cache=True, error_model="numpy")
+def apply_saltation(sal, q, k, tmp):
+    """q[c] <- S q[c] for the rows c < k; returns max(1, max |S_rc|) (the scale of S)."""
+    m = q.shape[1]
+    size = 1.0
+    for r in range(m):
+        for c in range(m):
+            size = max(size, abs(sal[r, c]))
+    for c in range(k):
+        for r in range(m):
+            acc = 0.0
+            for col in range(m):
+                acc += sal[r, col] * q[c, col]
+            tmp[r] = acc
+        for r in range(m):
+            q[c, r] = tmp[r]
+    return size
+
+
+@njit(cache=True, error_model="numpy")
+def project_on_stick(mdl, modes, q, tmp_q):
+    """Project the velocity parts of the tangent rows onto the stick constraints of
+    ``modes`` (Pi_S = (Pi_S M^-1) M): a start with stuck contacts."""
+    n = q.shape[1] // 2
+    mask = stuck_mask(modes)
+    if mask == 0:
+        return
+    pm = np.empty((n, n))
+    projected_inverse_mass(mdl, mask, pm)
+    mass = np.linalg.inv(mdl.minv)
+    for c in range(q.shape[0]):
+        for i in range(n):
+            acc = 0.0
+            for a in range(n):
+                for b in range(n):
+                    acc += pm[i, a] * mass[a, b] * q[c, 2 * b + 1]
+            tmp_q[i] = acc
+        for i in range(n):
+            q[c, 2 * i + 1] = tmp_q[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _record_sums(q, kc, sums, scratch_q, scratch_sums, autonomous, flow_norm, mdl, t, y_s,
+                 modes, vwork, sums_out, k_out, i_s):  # fmt: skip
+    """sums_out[i_s] <- the running log sums with the QR of the tangent rows q at a sample
+    (on copies: the integration's Q and sums are not touched)."""
+    m = q.shape[1]
+    for c in range(kc):
+        scratch_sums[c] = sums[c]
+        for i in range(m):
+            scratch_q[c, i] = q[c, i]
+    for c in range(kc, m):
+        scratch_sums[c] = 0.0
+    if autonomous:
+        set_flow_column(mdl, t, y_s, modes, scratch_q, vwork, flow_norm)
+    k = gram_schmidt(scratch_q, kc, scratch_sums, 1e-300)
+    for c in range(m):
+        sums_out[i_s, c] = scratch_sums[c]
+    k_out[i_s] = k
+
+
+# ---------------------------------------------------------------------------------------
+# the driver
+
+
+@njit(cache=True, error_model="numpy")
+def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_error,
+                      sums_out, k_out, stats):  # fmt: skip
+    """Integrate the state y (modes ``modes``, both updated in place) from t0 to t_end
+    with the tangent columns Q (start: identity, projected onto a stick), as the engine's
+    :func:`~chaosmeas.sim.engine.integrate` does the state alone (same steps, events and
+    stick phases). sums_out[i], k_out[i] <- the accumulated log R_ii and the number of
+    columns left at the sample times s_t[i] (increasing, in (t0, t_end]). stats <-
+    (steps, rejected, events). Returns (code, t): an engine code (DONE, ERR_*)."""
+    rtol, atol, event_tol = tol.rtol, tol.atol, tol.event_tol
+    k = modes.size
+    m = y.size
+    n = m // 2
+    stepper = new_stepper(m)
+    ks, y_stage, y_new, rc = stepper.ks, stepper.y_stage, stepper.y_new, stepper.dense
+    phase = new_phase(n, k)
+    lin, drive, const, slip_dir = phase.lin, phase.drive, phase.const, phase.slip_dir
+    phase_modes = phase.modes
+    g, fp, fcode, eta = mdl.contacts, mdl.friction_params, mdl.friction_code, mdl.eta
+    v0, vs, sub_full = mdl.v0, mdl.velocity_scale, mdl.sub_full
+    w_belt = v0 / vs
+    work = new_scratch(n, k)
+    vwork = workspace(n, k)
+    y_event = np.empty(m)
+    y_minus = np.empty(m)
+    armed = np.zeros(k, dtype=np.int64)
+    armed_next = np.zeros(k, dtype=np.int64)
+    before = np.empty(k, dtype=np.int64)
+    touch_tol = atol + rtol * abs(w_belt)
+    # the tangent: rows of qt are the columns of Q
+    qt = np.zeros((m, m))
+    q_new = np.zeros((m, m))
+    q_event = np.zeros((m, m))
+    kq = np.zeros((m, DP_STAGES, m))
+    rq = np.zeros((m, DP_DENSE_ROWS, m))
+    q_stage = np.empty(m)
+    y_s = np.empty(m)
+    jac = np.empty((m, m))
+    sal = np.empty((m, m))
+    tmp = np.empty(m)
+    scratch_q = np.empty((m, m))
+    scratch_sums = np.empty(m)
+    sums = np.zeros(m)
+    b_row, e_row = DP_B, DP_E
+    for i in range(m):
+        qt[i, i] = 1.0
+    project_on_stick(mdl, modes, qt, tmp)
+    t = t0
+    flow_norm = 1.0
+    flow_new = 1.0
+    if autonomous:
+        flow_norm = set_flow_column(mdl, t, y, modes, qt, vwork, 1.0)
+        for i in range(m):
+            qt[0, i] /= flow_norm
+    kc = gram_schmidt(qt, m, sums, COLLAPSE_TOL)
+    for i in range(m):
+        sums[i] = 0.0
+    h_clock = 1e-3
+    facold = 1e-4
+    window = t0
+    window_events = 0
+    small_steps = 0
+    n_steps = 0
+    n_rejected = 0
+    n_events = 0
+    need_k1 = True
+    i_s = 0
+    n_s = s_t.size
+    code = DONE
+    while True:
+        if t - window >= 1.0:
+            window = t
+            window_events = 0
+        if t >= t_end:
+            break
+        if n_steps >= tol.max_steps:
+            code = ERR_MAX_STEPS
+            break
+        if window_events > tol.max_events_per_time:
+            code = ERR_CHATTER
+            break
+        mask = stuck_mask(modes)
+        contact = -1
+        if sub_full[mask] == 1:
+            # every dof stuck: q(t) = q0 + p (t - t_a), dq' = dp (Pi_S = 0: dp' = 0)
+            for i in range(n):
+                y[2 * i + 1] = mdl.sub_p[mask, i]
+            t_b, hit = stuck_breakaway(mdl, t, y, mask, t_end, event_tol, work.la, work.lb, work.lc)
+            if hit == -2:
+                code = ERR_BREAKAWAY
+                break
+            while i_s < n_s and s_t[i_s] <= t_b:
+                span = s_t[i_s] - t
+                for i in range(m):
+                    y_s[i] = y[i]
+                for i in range(n):
+                    y_s[2 * i] += y[2 * i + 1] * span
+                for c in range(kc):
+                    for i in range(m):
+                        q_event[c, i] = qt[c, i]
+                    for i in range(n):
+                        q_event[c, 2 * i] += qt[c, 2 * i + 1] * span
+                _record_sums(q_event, kc, sums, scratch_q, scratch_sums, autonomous,
+                             flow_norm, mdl, s_t[i_s], y_s, modes, vwork, sums_out, k_out,
+                             i_s)  # fmt: skip
+                i_s += 1
+            span = t_b - t
+            for i in range(n):
+                y[2 * i] += y[2 * i + 1] * span
+            for c in range(kc):
+                for i in range(n):
+                    qt[c, 2 * i] += qt[c, 2 * i + 1] * span
+            t = t_b
+            n_steps += 1
+            need_k1 = True
+            if autonomous:
+                flow_new = set_flow_column(mdl, t, y, modes, qt, vwork, flow_norm)
+            kc = gram_schmidt(qt, kc, sums, 1e-300)
+            if autonomous:
+                flow_norm = flow_new
+            if hit < 0:
+                continue
+            contact = hit
+            for i in range(m):
+                y_minus[i] = y[i]
+        else:
+            h = min(h_clock, tol.h_max)
+            last = False
+            if t + h >= t_end:
+                h = t_end - t
+                last = True
+            resolution = 8.0 * 2.220446049250313e-16 * max(1.0, abs(t))
+            if last and h <= resolution:
+                # as the engine: the time left is below the resolution of t
+                for i in range(n):
+                    y[2 * i] += y[2 * i + 1] * h
+                for c in range(kc):
+                    for i in range(n):
+                        qt[c, 2 * i] += qt[c, 2 * i + 1] * h
+                t = t_end
+                continue
+            if h <= resolution:
+                code = ERR_UNDERFLOW
+                break
+            if phase_stale(phase_modes, modes):
+                update_phase(mdl, phase, modes, mask)
+            err = attempt_step(
+                g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+                y_stage, y_new, 0 if need_k1 else 1, rtol, atol,
+            )  # fmt: skip
+            need_k1 = False
+            n_steps += 1
+            if not math.isfinite(err):
+                if h < 1e-3 * h_clock + 1e-300:
+                    code = ERR_NONFINITE
+                    break
+                h_clock = 0.1 * h
+                n_rejected += 1
+                continue
+            err_state = err
+            if err <= 1.0 or tangent_error:
+                tangent_stages(
+                    g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, DP_A, qt, kc, kq,
+                    q_stage, y_s, jac,
+                )  # fmt: skip
+                err2 = tangent_update(h, qt, kc, kq, b_row, e_row, q_new, rtol, atol)
+                if tangent_error:
+                    err = math.sqrt((err_state * err_state * m + err2) / (m + m * kc))
+                    if not math.isfinite(err):
+                        err = 2.0
+            h_next = next_step_size(err, h, facold)
+            if err > 1.0:
+                h_clock = h_next
+                n_rejected += 1
+                continue
+            if h < tol.stiff_h:
+                small_steps += 1
+                if small_steps >= tol.stiff_steps:
+                    code = ERR_STIFF
+                    break
+            else:
+                small_steps = 0
+            fill_dense(y, h, ks, y_new, rc)
+            for c in range(kc):
+                fill_dense(qt[c], h, kq[c], q_new[c], rq[c])
+            theta_event, contact = first_slip_event(
+                g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
+            )
+            if mask != 0:
+                sample_reactions(mdl, phase, modes, rc, t, h, y, y_new, work)
+                theta_stuck, stuck = first_stuck_release(
+                    mdl, rc, t, h, modes, mask, event_tol, work
+                )
+                if theta_stuck < theta_event:
+                    theta_event, contact = theta_stuck, stuck
+            t_stop = t_end if (contact < 0 and last) else t + h
+            if contact >= 0:
+                t_stop = t + theta_event * h
+            while i_s < n_s and s_t[i_s] <= t_stop:
+                theta = min(max((s_t[i_s] - t) / h, 0.0), 1.0)
+                dense_value(rc, theta, y_s)
+                for c in range(kc):
+                    dense_value(rq[c], theta, q_event[c])
+                _record_sums(q_event, kc, sums, scratch_q, scratch_sums, autonomous,
+                             flow_norm, mdl, s_t[i_s], y_s, modes, vwork, sums_out, k_out,
+                             i_s)  # fmt: skip
+                i_s += 1
+            h_clock = h_next
+            facold = max(err, 1e-4)
+            if contact < 0:
+                t = t_stop
+                for i in range(m):
+                    y[i] = y_new[i]
+                    ks[0, i] = ks[6, i]
+                for c in range(kc):
+                    for i in range(m):
+                        qt[c, i] = q_new[c, i]
+                for j in range(k):
+                    if modes[j] != 0:
+                        armed[j] = armed_next[j]
+                if mask != 0:
+                    snap(mdl, y, modes, work.r, work.u)
+                    need_k1 = True
+                if autonomous:
+                    flow_new = set_flow_column(mdl, t, y, modes, qt, vwork, flow_norm)
+                kc = gram_schmidt(qt, kc, sums, 1e-300)
+                if autonomous:
+                    flow_norm = flow_new
+                continue
+            dense_value(rc, theta_event, y_event)
+            for c in range(kc):
+                dense_value(rq[c], theta_event, qt[c])
+            for i in range(m):
+                y[i] = y_event[i]
+                y_minus[i] = y_event[i]
+            t = t_stop
+            need_k1 = True
+        # ---- the transition of ``contact`` at t (y = y_minus on the switching surface),
+        # as the engine's switch: stick or breakaway, then the release of overloaded ones
+        for j in range(k):
+            before[j] = modes[j]
+        if modes[contact] != 0:
+            modes[contact] = 0
+            snap(mdl, y, modes, work.r, work.u)
+        else:
+            forces(mdl, t, y, modes, stuck_mask(modes), work.f, work.z, work.lam)
+            modes[contact] = -1 if work.lam[contact] > 0.0 else 1
+        resolve(mdl, t, y, modes, work.f, work.z, work.lam)
+        snap(mdl, y, modes, work.r, work.u)
+        sticks = False
+        for j in range(k):
+            if modes[j] != before[j]:
+                armed[j] = 0
+                n_events += 1
+                window_events += 1
+                if modes[j] == 0:
+                    sticks = True
+        # the tangent: QR before the jump (so a collapse under S is unambiguous), Q <- S Q
+        if autonomous:
+            flow_new = set_flow_column(mdl, t, y_minus, before, qt, vwork, flow_norm)
+        kc = gram_schmidt(qt, kc, sums, 1e-300)
+        if autonomous:
+            flow_norm = flow_new
+        if saltation(mdl, t, y_minus, before, y, modes, vwork, sal) >= 0:
+            size = apply_saltation(sal, qt, kc, tmp)
+            if autonomous:
+                flow_new = set_flow_column(mdl, t, y, modes, qt, vwork, flow_norm)
+            kc = gram_schmidt(qt, kc, sums, COLLAPSE_TOL * size if sticks else 1e-300)
+            if autonomous:
+                flow_norm = flow_new
+    # samples left at t_end (round-off of the sample grid)
+    while i_s < n_s:
+        _record_sums(qt, kc, sums, scratch_q, scratch_sums, autonomous, flow_norm, mdl, t,
+                     y, modes, vwork, sums_out, k_out, i_s)  # fmt: skip
+        i_s += 1
+    stats[0] = n_steps
+    stats[1] = n_rejected
+    stats[2] = n_events
+    return code, t
+
+
+# numba's cache stamp covers the defining file only; the kernel compiles in these modules
+refresh_if_sources_changed(
+    integrate_tangent, sys.modules[__name__], variational, dynamics, events, integrator,
+    friction,
+)  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------
+# Python face
+
+
+@dataclass(frozen=True)
+class TangentRun:
+    """Result of :func:`tangent_run`: at each sample time ``t`` the accumulated log R_ii
+    (``log_r``, one column per tangent direction, the dropped ones last and 0) and the
+    number of directions left (``n_directions``); the final state and the step counts."""
+
+    t: np.ndarray
+    log_r: np.ndarray
+    n_directions: np.ndarray
+    initial_modes: np.ndarray
+    final_t: float
+    final_y: np.ndarray
+    final_modes: np.ndarray
+    n_steps: int
+    n_rejected: int
+    n_events: int
+
+
+def tangent_run(
+    model: StickSlipModel,
+    y0,
+    t_end: float,
+    sample_times,
+    *,
+    t0: float = 0.0,
+    options: IntegratorOptions | None = None,
+    tangent_error: bool = False,
+) -> TangentRun:
+    """Integrate ``model`` from (t0, y0) to t_end with its tangent flow (Benettin QR, the
+    saltation matrix at every transition) under the engine's error control.
+
+    ``sample_times`` (increasing, in (t0, t_end]) are where the running log R sums are
+    read. ``tangent_error``: the tangent columns enter the step-size control too (else the
+    state alone decides the steps, and the trajectory is exactly the engine's)."""
+    options = options or IntegratorOptions()
+    y = np.array(y0, dtype=np.float64).ravel()
+    if y.size != model.n_state or not np.all(np.isfinite(y)):
+        raise InputError(f"initial state must be {model.n_state} finite numbers")
+    t0, t_end = float(t0), float(t_end)
+    s_t = np.ascontiguousarray(sample_times, dtype=np.float64)
+    if s_t.size and (s_t[0] <= t0 or s_t[-1] > t_end or np.any(np.diff(s_t) <= 0)):
+        raise InputError("sample times must increase within (t0, t_end]")
+    mdl = kernel_model(model)
+    h_max = options.h_max
+    if model.forced:
+        h_max = min(h_max, 2.0 * math.pi / model.eta / 8.0)
+    tol = kernel_tolerances(options, h_max, slowest_period(model))
+    announce_compilation(integrate_tangent, decide_initial_modes)
+    modes = np.zeros(model.n_contacts, dtype=np.int64)
+    y_start = y.copy()
+    decide_initial_modes(mdl, t0, y, modes)
+    initial_modes = modes.copy()
+    sums = np.zeros((s_t.size, model.n_state))
+    k_out = np.zeros(s_t.size, dtype=np.int64)
+    stats = np.zeros(3, dtype=np.int64)
+    code, t_final = integrate_tangent(
+        mdl, tol, y, modes, t0, t_end, s_t, not model.forced, bool(tangent_error), sums,
+        k_out, stats,
+    )  # fmt: skip
+    if code != DONE:
+        # the engine meets the same trouble on the same steps: let it say what it is
+        simulate(model, y_start, t_end, t0=t0, options=options, log_events=False)
+        raise SimulationError(f"tangent integration stopped near t = {t_final:.9g} (code {code})")
+    return TangentRun(
+        t=s_t,
+        log_r=sums,
+        n_directions=k_out,
+        initial_modes=initial_modes,
+        final_t=float(t_final),
+        final_y=y,
+        final_modes=modes,
+        n_steps=int(stats[0]),
+        n_rejected=int(stats[1]),
+        n_events=int(stats[2]),
+    )
+
+
+__all__ = [
+    "COLLAPSE_TOL",
+    "TangentRun",
+    "gram_schmidt",
+    "phase_jacobian",
+    "tangent_run",
+    "tangent_stages",
+]

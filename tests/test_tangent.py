@@ -1,0 +1,112 @@
+"""The tangent flow under the engine's error control (chaosmeas.sim.tangent)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from chaosmeas.errors import InputError
+from chaosmeas.sim.breakaway_map import breakaway_state
+from chaosmeas.sim.dynamics import kernel_model, new_phase, stuck_mask, update_phase
+from chaosmeas.sim.engine import IntegratorOptions, simulate
+from chaosmeas.sim.lyapunov import lyapunov_spectrum
+from chaosmeas.sim.models.friction import PAPER_LAW_II
+from chaosmeas.sim.models.paper import model_a, model_b
+from chaosmeas.sim.tangent import phase_jacobian, tangent_run
+from chaosmeas.sim.variational import jacobian
+
+
+def _model_a(eta: float = 2.1):
+    return model_a(1.0, 10.0, 1.0, PAPER_LAW_II, u0=0.5, eta=eta)
+
+
+def _model_b(D: float = 0.04):
+    return model_b(1.0, 20.0, 20.0, 2.0, 2.5, 1.0, D, 1.0, PAPER_LAW_II)
+
+
+@pytest.mark.parametrize(
+    ("model", "y0", "t_end"),
+    [(_model_a(), [0.0, 1.0], 60.0), (_model_b(), [0.0, 1.0, 0.0, 1.0], 80.0)],
+)
+def test_the_state_takes_exactly_the_engines_steps(model, y0, t_end):
+    run = tangent_run(model, y0, t_end, [t_end / 2, t_end])
+    engine = simulate(model, y0, t_end)
+    assert engine.n_events > 10  # sticks, breakaways (and reversals) on the way
+    np.testing.assert_array_equal(run.final_y, engine.final_y)
+    assert (run.n_steps, run.n_rejected, run.n_events) == (
+        engine.n_steps,
+        engine.n_rejected,
+        engine.n_events,
+    )
+    np.testing.assert_array_equal(run.final_modes, engine.final_modes)
+
+
+@pytest.mark.parametrize(
+    ("model", "y", "modes"),
+    [
+        (_model_a(), [0.3, -0.4], [-1]),
+        (_model_a(), [0.3, 1.4], [1]),
+        (_model_b(0.05), [0.2, 0.3, -0.5, 1.7], [-1, 1]),
+        (_model_b(0.05), [0.2, 0.3, -0.5, 1.0], [-1, 0]),
+        (_model_b(0.05), [0.2, 1.0, -0.5, 0.4], [0, -1]),
+    ],
+)
+def test_phase_jacobian_is_the_variational_jacobian(model, y, modes):
+    mdl = kernel_model(model)
+    modes = np.array(modes, dtype=np.int64)
+    y = np.array(y, dtype=float)
+    phase = new_phase(model.n_dof, model.n_contacts)
+    update_phase(mdl, phase, modes, stuck_mask(modes))
+    jac = np.empty((model.n_state, model.n_state))
+    phase_jacobian(
+        mdl.contacts, mdl.friction_params, mdl.friction_code, mdl.v0, mdl.velocity_scale,
+        phase.lin, phase.slip_dir, modes, y, jac,
+    )  # fmt: skip
+    np.testing.assert_allclose(jac, jacobian(model, y, modes), rtol=1e-12, atol=1e-13)
+
+
+def _periodic_a_start():
+    model = _model_a()
+    warm = simulate(model, [0.0, 1.0], 100 * 2 * math.pi / 2.1)
+    t0 = float(warm.events.breakaways(0)[-1])
+    return model, breakaway_state(model, t0), t0
+
+
+@pytest.mark.parametrize("tangent_error", [False, True])
+def test_lambda1_error_falls_with_rtol(tangent_error):
+    """The tangent carries the engine's accuracy: on model A's periodic orbit (eta 2.1)
+    lambda1's error against the tightest run falls about as rtol does (measured, see
+    benchmarks/work_precision_lyapunov.py: 1e-6 at rtol 1e-6, 1e-10 at 1e-10)."""
+    model, y0, t0 = _periodic_a_start()
+
+    def lambda1(rtol):
+        options = IntegratorOptions(rtol=rtol, atol=rtol / 100, event_tol=rtol / 10)
+        return lyapunov_spectrum(
+            model, y0, periods=20, transient_periods=0, t0=t0, options=options, n_blocks=2,
+            tangent_error=tangent_error,
+        ).lambda1  # fmt: skip
+
+    reference = lambda1(1e-12)
+    errors = [abs(lambda1(rtol) - reference) for rtol in (1e-5, 1e-7, 1e-9)]
+    assert errors[0] < 1e-4
+    assert errors[1] < errors[0] / 20
+    assert errors[2] < errors[1] / 20
+
+
+def test_tangent_error_control_costs_steps_and_agrees():
+    model, y0, t0 = _periodic_a_start()
+    runs = [
+        tangent_run(model, y0, t0 + 30.0, [t0 + 30.0], t0=t0, tangent_error=flag)
+        for flag in (False, True)
+    ]
+    assert runs[1].n_steps > runs[0].n_steps
+    np.testing.assert_allclose(runs[0].log_r, runs[1].log_r, rtol=1e-8, atol=1e-9)
+
+
+def test_sample_times_outside_the_run_are_refused():
+    with pytest.raises(InputError, match="sample times"):
+        tangent_run(_model_a(), [0.0, 1.0], 10.0, [5.0, 12.0])
+    with pytest.raises(InputError, match="sample times"):
+        tangent_run(_model_a(), [0.0, 1.0], 10.0, [6.0, 5.0])
