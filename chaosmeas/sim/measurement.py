@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from scipy import signal as sps
 
 from chaosmeas.errors import InputError
 
@@ -160,6 +159,9 @@ def lowpass(x: np.ndarray, fs: float, cutoff: float, order: int = 4) -> np.ndarr
         )
     if int(order) != order or order < 1:
         raise InputError(f"low-pass order must be a positive integer, got {order}")
+    # scipy.signal costs about a second of imports: only a scene that filters pays it
+    from scipy import signal as sps
+
     sos = sps.butter(int(order), cutoff, btype="low", fs=fs, output="sos")
     # sosfiltfilt pads by reflection; a signal shorter than the pad length cannot be filtered
     padlen = 3 * (2 * len(sos) + 1 - min((sos[:, 2] == 0).sum(), (sos[:, 5] == 0).sum()))
