@@ -110,3 +110,25 @@ def test_sample_times_outside_the_run_are_refused():
         tangent_run(_model_a(), [0.0, 1.0], 10.0, [5.0, 12.0])
     with pytest.raises(InputError, match="sample times"):
         tangent_run(_model_a(), [0.0, 1.0], 10.0, [6.0, 5.0])
+
+
+def test_tangent_of_a_slip_phase_is_the_derivative_of_the_engines_flow():
+    """From identity, Gram-Schmidt keeps column 0 along Phi e_0 and the R_ii multiply to
+    |det Phi|: over a slip phase of model A (no event) exp(log R_00) = |d y(t)/d x1(0)|
+    and exp(sum log R_ii) = |det d y(t)/d y(0)|, against central differences of simulate."""
+    model = _model_a()
+    y0 = np.array([0.3, -0.4])
+    first_event = float(simulate(model, y0, 20.0).events.t[0])
+    t_end = 0.9 * first_event
+    run = tangent_run(model, y0, t_end, [t_end])
+    assert run.n_events == 0 and t_end > 1.0
+    eps = 1e-6
+    phi = np.empty((2, 2))
+    for c in range(2):
+        step = np.zeros(2)
+        step[c] = eps
+        up = simulate(model, y0 + step, t_end).final_y
+        down = simulate(model, y0 - step, t_end).final_y
+        phi[:, c] = (up - down) / (2 * eps)
+    assert math.exp(run.log_r[-1, 0]) == pytest.approx(np.linalg.norm(phi[:, 0]), rel=1e-6)
+    assert math.exp(run.log_r[-1].sum()) == pytest.approx(abs(np.linalg.det(phi)), rel=1e-5)
