@@ -9,15 +9,26 @@ For a grid of excitation amplitudes u0 and frequency ratios eta, with the law I 
   the saltation-matrix method (600 forcing periods after 1500);
 * CPU seconds of each, and eq. (19)'s validity ratio (what it neglects / what it keeps).
 
-Also the cost of the saltation method per 100 periods for models A and B. Prints a table
-and writes benchmarks/results/bench_lyapunov.txt.
+Also the cost of the saltation method per 100 periods for models A and B, and the CPU
+seconds (user + sys of the child) of ``chaosmeas lyapunov model_a`` with cached kernels in
+fresh interpreters (median of 3), beside the floor of any such process: a fresh
+interpreter that imports numba and calls one trivial cached kernel. ``--before PATH``
+times the command from another source tree too (e.g. an export of the commit before).
+Prints a table and writes benchmarks/results/bench_lyapunov.txt.
 
-    python benchmarks/bench_lyapunov.py
+    python benchmarks/bench_lyapunov.py [--before PATH] [--cli-only]
 """
 
 from __future__ import annotations
 
+import argparse
 import math
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -36,7 +47,10 @@ from chaosmeas.sim.models.friction import LawI
 from chaosmeas.sim.models.paper import model_a
 from chaosmeas.sim.scene import load_scene
 
+ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).parent / "results"
+TARGET_CLI_S = 1.0
+_FLOOR = "from numba import njit\n@njit(cache=True)\ndef f(x):\n    return x + 1\nf(1)\n"
 OPTIONS = IntegratorOptions(rtol=1e-12, atol=1e-14, event_tol=1e-13)
 
 
@@ -97,12 +111,57 @@ def cost_table() -> list[str]:
     return lines
 
 
+def _child_cpu(argv: list[str], source: Path, repeats: int = 3) -> float:
+    """Median CPU seconds (user + sys) of ``python argv`` with ``source`` on the path."""
+    env = {**os.environ, "PYTHONPATH": str(source)}
+    times = []
+    for _ in range(repeats + 1):  # the first run fills the kernel cache if needed
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        # cwd = the tree: ``python -m`` puts the working directory first on sys.path
+        subprocess.run(
+            [sys.executable, *argv], env=env, cwd=source, check=True, capture_output=True
+        )
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        times.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return statistics.median(times[1:])
+
+
+def cli_table(before: Path | None = None) -> list[str]:
+    lines = [
+        "",
+        "chaosmeas lyapunov model_a (1000 periods after 2000, cached kernels): CPU s of a "
+        f"fresh interpreter, median of 3 (load average {os.getloadavg()[0]:.1f})",
+    ]
+    command = ["-m", "chaosmeas", "lyapunov", "model_a"]
+    with tempfile.TemporaryDirectory() as tmp:
+        floor_script = Path(tmp) / "floor.py"
+        floor_script.write_text(_FLOOR, encoding="utf-8")
+        rows = [("floor: import numba, call one cached kernel", [str(floor_script)], ROOT)]
+        rows.append(("chaosmeas lyapunov model_a (this tree)", command, ROOT))
+        if before is not None:
+            rows.append((f"chaosmeas lyapunov model_a ({before})", command, before))
+        for label, argv, source in rows:
+            lines.append(f"  {label:<58} {_child_cpu(argv, source):6.2f}")
+            print(lines[-1], flush=True)
+    lines.append(f"  target {TARGET_CLI_S:g} s")
+    return lines
+
+
 def main() -> None:
-    # compile once outside the timings
-    lyapunov_spectrum(load_scene("model_a").build_model(), [0.0, 1.0], periods=3,
-                      transient_periods=0)  # fmt: skip
-    eq19_exponent(model_a(1.0, 10.0, 1.0, LawI(0.4, 0.23), u0=0.05, eta=2.1), n_iterations=5)
-    lines = eq19_table() + cost_table()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--before", type=Path, help="another source tree to time the CLI of")
+    parser.add_argument("--cli-only", action="store_true", help="only the CLI timings")
+    args = parser.parse_args()
+    lines = []
+    if not args.cli_only:
+        # compile once outside the timings
+        lyapunov_spectrum(load_scene("model_a").build_model(), [0.0, 1.0], periods=3,
+                          transient_periods=0)  # fmt: skip
+        eq19_exponent(model_a(1.0, 10.0, 1.0, LawI(0.4, 0.23), u0=0.05, eta=2.1), n_iterations=5)
+        lines = eq19_table() + cost_table()
+    lines += cli_table(args.before)
+    if args.cli_only:
+        return
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "bench_lyapunov.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
