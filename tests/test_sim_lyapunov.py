@@ -155,7 +155,9 @@ def test_saltation_lambda1_equals_exact_breakaway_map_exponent(eta):
         return abs(model.belt_velocity + 0.5 * eta * math.sin(eta * t))
 
     expected = exact.log_slopes.sum() + math.log(c(t_n) / c(t0))
-    assert spectrum.lambda1 * spectrum.duration == pytest.approx(expected, rel=1e-4, abs=1e-5)
+    # measured: 1.7e-7 relative at both eta (the finite differences of F' are the floor,
+    # see docs/accuracy_vs_time.md, Lyapunov section)
+    assert spectrum.lambda1 * spectrum.duration == pytest.approx(expected, rel=2e-6)
 
 
 # ---------------------------------------------------------------------------------------
