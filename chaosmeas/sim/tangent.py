@@ -240,11 +240,17 @@ def set_flow_column(mdl, t, y, modes, q, vwork, reference_norm):
     Returns |f(t, y)|."""
     fy = vwork[6]
     flow(mdl, t, y, modes, vwork, fy)
+    return set_direction_row(q, fy, reference_norm)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def set_direction_row(q, fy, reference_norm):
+    """Row 0 of q <- fy / reference_norm; returns |fy|."""
     norm = 0.0
-    for i in range(y.size):
+    for i in range(fy.size):
         norm += fy[i] * fy[i]
     norm = math.sqrt(norm)
-    for i in range(y.size):
+    for i in range(fy.size):
         q[0, i] = fy[i] / reference_norm
     return norm
 
@@ -537,8 +543,11 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                 if mask != 0:
                     snap(mdl, y, modes, work.r, work.u)
                     need_k1 = True
-                if autonomous:
+                if autonomous and mask != 0:
                     flow_new = set_flow_column(mdl, t, y, modes, qt, vwork, flow_norm)
+                elif autonomous:
+                    # no snap: the last stage is f(t + h, y_new) already (FSAL)
+                    flow_new = set_direction_row(qt, ks[0], flow_norm)
                 kc = gram_schmidt(qt, kc, sums, 1e-300)
                 if autonomous:
                     flow_norm = flow_new
