@@ -109,15 +109,18 @@ def test_killed_worker_still_gives_every_point_exactly_once(client, scene, axes,
     x, y = axes
     settings = replace(SETTINGS, chunk_size=1)
     killed = []
+    # the pids up front and the tasks read before the kill: a point takes ~3 ms, less than
+    # a client.run round trip, so a worker looked up at the callback is often idle by then
+    pids = client.run(os.getpid)
 
     def kill_a_busy_worker(chunk, n_written):
         if killed:
             return
-        busy = [w for w, keys in client.processing().items() if keys]
+        busy = {w: keys for w, keys in client.processing().items() if keys}
         assert busy, "no chunk in flight when the worker was to be killed"
-        pid = client.run(os.getpid, workers=[busy[0]])[busy[0]]
-        os.kill(pid, signal.SIGKILL)
-        killed.append((pid, client.processing()[busy[0]]))
+        worker, keys = next(iter(busy.items()))
+        os.kill(pids[worker], signal.SIGKILL)
+        killed.append((pids[worker], keys))
 
     out = tmp_path / "map.parquet"
     run = compute_map(scene, x, y, settings, out, client, progress=False,
