@@ -132,3 +132,8 @@ def test_tangent_of_a_slip_phase_is_the_derivative_of_the_engines_flow():
         phi[:, c] = (up - down) / (2 * eps)
     assert math.exp(run.log_r[-1, 0]) == pytest.approx(np.linalg.norm(phi[:, 0]), rel=1e-6)
     assert math.exp(run.log_r[-1].sum()) == pytest.approx(abs(np.linalg.det(phi)), rel=1e-5)
+
+
+def test_a_run_too_short_for_its_blocks_is_refused():
+    with pytest.raises(InputError, match="too short"):
+        lyapunov_spectrum(_model_a(), [0.0, 1.0], periods=0.01, transient_periods=0)

@@ -171,6 +171,11 @@ def lyapunov_spectrum(
     n_samples = math.floor(duration * rate * (1 + 1e-12)) + 1
     s_t = t_start + np.arange(1, n_samples + 1) / rate
     s_t = s_t[s_t <= t_end]
+    if s_t.size < n_blocks + 1:
+        raise InputError(
+            f"periods = {periods!r}: too short for {n_blocks} blocks of the running "
+            f"estimate ({samples_per_period} samples per period); raise periods"
+        )
     autonomous = not model.forced
     run = tangent_run(
         model, y, t_end, s_t, t0=t_start, options=options, tangent_error=tangent_error
