@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from chaosmeas.errors import InputError
+from chaosmeas.errors import InputError, SimulationError
 from chaosmeas.sim.breakaway_map import breakaway_state
 from chaosmeas.sim.dynamics import kernel_model, new_phase, stuck_mask, update_phase
 from chaosmeas.sim.engine import IntegratorOptions, simulate
@@ -137,3 +137,8 @@ def test_tangent_of_a_slip_phase_is_the_derivative_of_the_engines_flow():
 def test_a_run_too_short_for_its_blocks_is_refused():
     with pytest.raises(InputError, match="too short"):
         lyapunov_spectrum(_model_a(), [0.0, 1.0], periods=0.01, transient_periods=0)
+
+
+def test_a_stopped_run_reports_the_engines_message():
+    with pytest.raises(SimulationError, match="max_steps"):
+        tangent_run(_model_a(), [0.3, -0.4], 50.0, [50.0], options=IntegratorOptions(max_steps=10))
