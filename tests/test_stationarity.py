@@ -4,6 +4,7 @@ segments and numbers; stationary records are flagged at no more than the nominal
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 
 from chaosmeas.analysis import stationarity as st
 from chaosmeas.analysis.figures import stationarity_panel
+from chaosmeas.analysis.surrogates import phase_randomised
 from chaosmeas.datasets import reference_systems as rs
 from chaosmeas.errors import InputError
 from chaosmeas.io import Series
@@ -57,19 +59,22 @@ def test_a_noise_level_that_triples_halfway_is_flagged_at_the_half():
     x = np.random.default_rng(0).normal(size=4000)
     x[2000:] *= 3
     result = st.stationarity_test(x, 3, 1, seed=0)
-    assert result.flagged and result.p_value <= 0.01
+    assert result.flagged and result.p_permutation <= 0.01
+    # every one of the 19 surrogates is below the data: the smallest p-value, 1/20
+    assert result.n_surrogates == 19 and result.p_value == result.p_surrogates == 0.05
     assert result.n_segments == 16 and result.split == 8
     first, second = result.groups()
     assert second[1] / first[1] == pytest.approx(3.0, rel=0.1)
     text = result.describe()
     assert "non-stationary" in text and "segments 1-8" in text and "9-16" in text
+    assert "19 phase-randomised surrogates of the whole record p = 0.05" in text
     assert result.between > 0.1 > abs(result.within)
 
 
 def test_a_mean_drift_is_flagged():
     a = rs.ar1(4000, 0.9, seed=1)
     result = st.stationarity_test(a + np.linspace(0, 2 * a.std(), a.size), 3, 5, seed=1)
-    assert result.flagged and result.p_value <= 0.01
+    assert result.flagged and result.p_permutation <= 0.01
     # the segment means follow the drift
     assert np.corrcoef(result.segment_mean, np.arange(result.n_segments))[0, 1] > 0.8
 
@@ -84,23 +89,28 @@ def test_a_slow_parameter_drift_of_a_chaotic_system_is_flagged(system):
     else:
         x, delay = lorenz_ramp(3000, 28.0, 45.0, 2), 4
     result = st.stationarity_test(x, 3, delay, seed=2)
-    assert result.flagged and result.p_value <= 0.01
+    assert result.flagged and result.p_permutation <= 0.01
     # and the same system without the drift is not
     same = henon_ramp(3000, 1.4, 1.4, 2) if system == "henon" else lorenz_ramp(3000, 28, 28, 2)
     assert not st.stationarity_test(same, 3, delay, seed=2).flagged
 
 
 def test_an_amplitude_modulated_sine_is_flagged():
-    # one period of a +-50 % modulation over 320 carrier periods (15 segments; over 160
-    # periods, 7 segments, p = 0.03-0.04 in 3 of 3 seeds: flagged, but barely)
+    # an amplitude growing from 0.5 to 1.5 over 320 carrier periods (15 segments)
     t = np.arange(12000)
     rng = np.random.default_rng(3)
-    x = (1 + 0.5 * np.sin(2 * np.pi * t / t.size)) * np.sin(2 * np.pi * t / 37.3)
-    x += 0.05 * rng.normal(size=t.size)
+    carrier = np.sin(2 * np.pi * t / 37.3)
+    x = (0.5 + t / t.size) * carrier + 0.05 * rng.normal(size=t.size)
     result = st.stationarity_test(x, 3, 9, seed=3)
-    assert result.flagged and result.p_value <= 0.01
+    assert result.flagged and result.p_permutation <= 0.01
+    # one full period of a +-50 % modulation over the record: the segments' time order
+    # matters, but its spectrum is three lines one frequency bin apart, which
+    # phase-randomised surrogates with random sideband phases modulate as well (flagged
+    # in 2 of 10 seeds against the surrogates; see the module docstring)
+    wave = (1 + 0.5 * np.sin(2 * np.pi * t / t.size)) * carrier + 0.05 * rng.normal(size=t.size)
+    assert st.stationarity_test(wave, 3, 9, seed=3, n_surrogates=0).p_value <= 0.01
     # without the modulation it is stationary
-    plain = np.sin(2 * np.pi * t / 37.3) + 0.05 * rng.normal(size=t.size)
+    plain = carrier + 0.05 * rng.normal(size=t.size)
     assert not st.stationarity_test(plain, 3, 9, seed=3).flagged
 
 
@@ -126,6 +136,68 @@ def test_stationary_records_are_flagged_at_no_more_than_the_nominal_rate():
         assert flags <= 4
         total += flags
     assert total <= 11
+
+
+def test_phase_randomised_roessler_is_flagged_at_no_more_than_the_nominal_rate():
+    # narrow-band linear noise (the spectrum of Rössler x, dt = 0.2; delay 7 as the
+    # pipeline estimates it, 8 segments of ~600 samples, ~20 periods each): its slowly
+    # wandering envelope makes neighbouring segments alike, and the permutation null alone
+    # flagged 5 of these 20 seeds (6 of 20 at N = 2*10^4); the record's own surrogates
+    # calibrate that
+    flags = permutation_flags = 0
+    for s in range(20):
+        x = rs.rossler(5000, dt=0.2, seed=s)[:, 0]
+        result = st.stationarity_test(
+            phase_randomised(x, np.random.default_rng([s, 7])), 3, 7, seed=s
+        )
+        flags += result.flagged
+        permutation_flags += result.p_permutation <= 0.05
+        # surrogates are drawn only for a record the permutation test rejects
+        assert (result.n_surrogates > 0) == (result.p_permutation <= 0.05)
+    assert flags <= 4 and permutation_flags > flags
+
+
+def test_surrogates_stop_as_soon_as_the_record_cannot_be_flagged():
+    # white noise passes the permutation test: no surrogate; a stationary record the
+    # permutation test rejects by chance or by slow correlations: the sequential p-value
+    # h / drawn (Besag & Clifford 1991): at 5 % with 19 surrogates, the first one that
+    # reaches the data's statistic ends it (h = 1)
+    white = st.stationarity_test(rs.white_noise(3000, seed=1), 3, 1, seed=1)
+    assert white.p_surrogates is None and white.n_surrogates == 0
+    assert white.p_value == white.p_permutation
+    # (seed 11 of the test above: permutation p = 0.005)
+    x = phase_randomised(rs.rossler(5000, dt=0.2, seed=11)[:, 0], np.random.default_rng([11, 7]))
+    result = st.stationarity_test(x, 3, 7, seed=11)
+    assert result.p_permutation <= 0.05 and not result.flagged
+    assert 1 <= result.n_surrogates < 19
+    assert result.p_surrogates == pytest.approx(1 / result.n_surrogates)
+    # with 39 at most, two exceedances end it
+    more = st.stationarity_test(x, 3, 7, seed=11, n_surrogates=39)
+    assert 2 <= more.n_surrogates < 39 and more.p_surrogates == pytest.approx(2 / more.n_surrogates)
+    assert result.p_value == result.p_surrogates
+    only = st.stationarity_test(x, 3, 7, seed=11, n_surrogates=0)
+    assert only.flagged and only.p_value == result.p_permutation
+
+
+def test_the_beam_files_drift_is_found_and_nothing_else():
+    # the beam C files of data_synthetic/ carry the interferometer's thermal drift of
+    # 0.2 um/s (their scene's [measurement]): about 1 um over 5 s against a 50 um
+    # vibration. Cross-prediction of a clean limit cycle sees it; the linear fit removed,
+    # the same record passes, and so does the other beam setting (figure 15 c), whose
+    # permutation p-values of 0.01-0.03 came from its slowly beating modes
+    from chaosmeas.io import read_series
+
+    def detrended(x):
+        t = np.arange(x.size)
+        return x - np.polyval(np.polyfit(t, x, 1), t)
+
+    data = Path(__file__).resolve().parents[1] / "data_synthetic"
+    x = np.asarray(read_series(str(data / "beam_c_regular_noise00.csv")).values)
+    assert st.stationarity_test(x, 3, 8, theiler=16, seed=0).flagged
+    assert not st.stationarity_test(detrended(x), 3, 8, theiler=16, seed=0).flagged
+    y = np.asarray(read_series(str(data / "beam_c_fig15c_regular_noise00.csv")).values)
+    result = st.stationarity_test(y, 3, 8, theiler=16, seed=0)
+    assert result.p_permutation <= 0.05 and not result.flagged
 
 
 def test_p_values_of_a_stationary_record_are_permutation_p_values():

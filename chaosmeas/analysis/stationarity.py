@@ -1,4 +1,4 @@
-"""Is the record stationary? Segments of it compared, calibrated against shuffled time order.
+"""Is the record stationary? Segments compared, against shuffled order and surrogates.
 
 Time-averaged invariants (D2, Lyapunov exponents, the surrogate test's null) presuppose
 that the record samples one and the same invariant measure from start to end. A noise
@@ -27,17 +27,53 @@ of every segment from every other as a measure of their dynamical similarity):
 3. Statistic: the Mantel correlation between D_ij and the time lag |i - j| (Mantel, Cancer
    Res. 27, 209 (1967)). Any change that is slow or one-off (a drift, a jump, a slow
    modulation) makes segments far apart in time more different than neighbours.
-4. Null: a stationary record's segments are exchangeable: their time order carries no
-   information. The p-value is the fraction of random re-orderings of the segments whose
-   Mantel correlation is at least the observed one (a permutation test; exact under
-   exchangeability). A stationary record is therefore flagged at the nominal rate.
+4. Null, two of them; a record is flagged only when both are rejected (an
+   intersection-union test, Berger, Technometrics 24, 295 (1982): its level is at most
+   ``alpha`` whenever either null holds; ``p_value`` is the larger of the two p-values).
 
-Measured (N = 4000, 40 seeds, 5 %): stationary Lorenz x (dt = 0.04), Hénon x, AR(1)
-phi = 0.95 and white noise flagged 3, 3, 0 and 2 times. The null rests on segments
-longer than the record's slowest correlation: narrow-band linear noise whose envelope
-wanders slowly is flagged too often (phase-randomised Rössler x, dt = 0.2: 3 of 20 at
-N = 5000, 8 segments; 6 of 20 at N = 2*10^4, 16 segments), and so are regular records
-with beats slower than a segment (the beam and plate files of data_synthetic/).
+   a. Exchangeable segments: a stationary record's segments, each longer than its
+      correlation time, carry no information in their time order. ``p_permutation`` is
+      the fraction of random re-orderings of the segments whose Mantel correlation is at
+      least the observed one (exact under exchangeability).
+   b. The record's own linear correlations. When the correlation time is not short
+      compared with a segment (narrow-band noise, whose envelope and phase wander
+      slowly), neighbouring segments are alike although the process is stationary, and
+      (a) alone over-flags. ``p_surrogates`` ranks the observed Mantel correlation among
+      those of phase-randomised surrogates of the whole record (Theiler et al., Physica
+      D 58, 77 (1992)), each mapped by rank onto the data's values (the amplitude
+      adjustment of Schreiber & Schmitz, PRL 77, 635 (1996)), cut into the same
+      segments, subsampled at the same indices and scored by the same predictor: they
+      are stationary by construction, share the spectrum and so the slow correlations,
+      and their segments are exchangeable with the data's under the null of a
+      stationary linear process. At most ``n_surrogates`` are drawn, sequentially
+      (Besag & Clifford, Biometrika 78, 301 (1991)): drawing stops as soon as enough of
+      them reach the observed value that the record cannot be flagged. They are drawn
+      only when (a) rejects, so a record that passes (a) costs nothing more.
+
+   What neither null can tell apart: a record shorter than its own slowest time scale.
+   One full period of an amplitude modulation over the record has a spectrum of three
+   lines one frequency bin apart; surrogates with random sideband phases are modulated
+   in amplitude or in phase, and the data's modulation is no longer exceptional (flagged
+   in 2 of 10 seeds, against 10 of 10 by the permutation null alone); a modulation that
+   grows or decays over the record is still flagged (10 of 10).
+   The plate D files of data_synthetic/ (5 s) are quasi-periodic with a beat of about
+   8.7 s (the dissimilarity to the first segment rises and falls again with that period
+   in a 20 s simulation, which neither null rejects): in 5 s the state moves along half
+   of that slow cycle, exactly what a drift does, and the beat is finer than the 0.2 Hz
+   resolution of the record's spectrum, so its surrogates do not carry it. Such a record
+   is flagged, rightly in the sense that its time averages do not yet represent the
+   invariant measure. (The beam C files are flagged for the interferometer drift of
+   0.2 um/s their scene's chain adds, about 2 % of their standard deviation over 5 s:
+   with the linear fit removed they pass.)
+
+Measured at 5 %, before (permutation null alone) and after (both nulls, 19 surrogates):
+stationary Lorenz x (dt = 0.04), Hénon x, AR(1) phi = 0.95 and white noise, N = 4000,
+20 seeds: 0, 3, 0, 0 flagged before and 0, 2, 0, 0 after; phase-randomised Rössler x
+(dt = 0.2) at N = 5000 (8 segments) and 2*10^4 (16): 5 and 6 of 20 before, 1 and 0 after;
+its IAAFT surrogates: 5 and 5 before, 0 and 0 after. Power over 10 seeds, before / after:
+a noise level tripling halfway 10 / 9, a mean drift of 2 sd in AR(1) 10 / 10, Hénon a
+1.3 -> 1.4 and Lorenz rho 28 -> 45 over the record 10 / 10 each, an amplitude growing
+from 0.5 to 1.5 10 / 10, one full period of a +-50 % modulation 10 / 2 (above).
 
 Why not the distributions alone: a kernel two-sample distance of the segments' delay
 vectors (Kantz, Phys. Rev. E 49, 5091 (1994), cross-correlation sums) in the same test
@@ -61,6 +97,7 @@ import numpy as np
 
 from chaosmeas.analysis.embedding import delay_embed
 from chaosmeas.analysis.neighbours import nearest_in, nearest_neighbours, neighbour_tree
+from chaosmeas.analysis.surrogates import phase_randomised
 from chaosmeas.errors import InputError
 
 __all__ = [
@@ -92,8 +129,11 @@ class StationarityTest:
     ``dissimilarity`` (S, S): the excess cross-prediction error D_ij (zero diagonal), in
     standard deviations of the record; ``self_prediction`` (S,): gamma_ii.
     ``statistic``: the Mantel correlation of D_ij with |i - j|; ``p_value`` its
-    permutation p-value (None when the record is too short for ``MIN_SEGMENTS``
-    segments); ``stationary``: p_value > alpha (None when untested). ``split``: k, the
+    p-value: the larger of ``p_permutation`` (segments re-ordered) and ``p_surrogates``
+    (phase-randomised surrogates of the whole record; None when the permutation test did
+    not reject, so no surrogate was needed), None when the record is too short for
+    ``MIN_SEGMENTS`` segments; ``n_surrogates``: how many surrogates were drawn.
+    ``stationary``: p_value > alpha (None when untested). ``split``: k, the
     best split into segments [0, k) and [k, S); ``between`` and ``within``: the mean D_ij
     across and within its two groups. ``segment_mean``, ``segment_std``: in signal units;
     ``segment_distance``: each segment's mean D_ij to the others.
@@ -116,6 +156,9 @@ class StationarityTest:
     n_permutations: int
     parameters: dict = field(default_factory=dict)
     reason: str = ""
+    p_permutation: float | None = None
+    p_surrogates: float | None = None
+    n_surrogates: int = 0
 
     @property
     def flagged(self) -> bool:
@@ -133,6 +176,16 @@ class StationarityTest:
             out.append((mean, float(np.sqrt(np.mean(sd**2 + (m - mean) ** 2)))))
         return tuple(out)
 
+    def null_text(self) -> str:
+        """Which nulls gave ``p_value`` (the larger of the two p-values when both ran)."""
+        perm = f"permutation test p = {self.p_permutation:.3g}"
+        if self.p_surrogates is None:
+            return perm
+        return (
+            f"{perm}, {self.n_surrogates} phase-randomised surrogates of the whole record "
+            f"p = {self.p_surrogates:.3g}"
+        )
+
     def describe(self, unit: str = "") -> str:
         """One sentence with the numbers: the warning of a flagged record."""
         if self.p_value is None:
@@ -148,7 +201,7 @@ class StationarityTest:
         )
         return (
             f"the record is {verdict} (p = {self.p_value:.3g} that the segments' time order "
-            f"is irrelevant, {s} segments, permutation test): segments 1-{k} (samples "
+            f"is irrelevant, {s} segments, {self.null_text()}): segments 1-{k} (samples "
             f"{self.bounds[0, 0]}-{self.bounds[k - 1, 1]}) and {k + 1}-{s} (samples "
             f"{self.bounds[k, 0]}-{self.bounds[-1, 1]}) differ most: mean {first[0]:.4g} "
             f"vs {second[0]:.4g}{u}, standard deviation {first[1]:.4g} vs {second[1]:.4g}"
@@ -181,6 +234,7 @@ def stationarity_test(
     n_permutations: int = 999,
     max_vectors: int = 256,
     max_points: int = 4096,
+    n_surrogates: int | None = None,
     seed: int | None = 0,
 ) -> StationarityTest:
     """Test whether the segments of ``x`` share one dynamics (module docstring).
@@ -191,7 +245,10 @@ def stationarity_test(
     of a segment's self-prediction and, with the embedding span, the gap between segments
     (default 2 delays). ``neighbours``: of the locally constant predictor. ``alpha``:
     level of the test. ``max_vectors``/``max_points``: prediction points / database
-    vectors per segment (random subsamples above).
+    vectors per segment (random subsamples above). ``n_surrogates``: the most
+    phase-randomised surrogates drawn when the permutation test rejects (0: the
+    permutation test alone); the smallest p-value is then 1 / (n_surrogates + 1), and the
+    default, round(1 / alpha) - 1 (19 at 5 %, Theiler et al. 1992), makes it ``alpha``.
     """
     x = np.asarray(x, dtype=np.float64)
     if x.ndim != 1:
@@ -205,9 +262,7 @@ def stationarity_test(
     if theiler < 0 or k < 1:
         raise InputError(f"need theiler >= 0 and neighbours >= 1, got {theiler}, {k}")
     gap = (dimension - 1) * delay + theiler
-    vectors = delay_embed(x, dimension, delay)[:-delay]  # vectors with a future one delay on
-    future = x[dimension * delay :]
-    n_vec = vectors.shape[0]
+    n_vec = x.size - dimension * delay  # delay vectors with a future one delay on
     s = _default_segments(n_vec, delay, gap) if n_segments is None else int(n_segments)
     params = {"dimension": dimension, "delay": delay, "theiler": theiler, "gap": gap}
     shortest = 2 * theiler + k + 2  # a self-prediction needs k neighbours outside the window
@@ -225,9 +280,6 @@ def stationarity_test(
     sample_bounds = np.stack([bounds[:, 0], bounds[:, 1] + dimension * delay], axis=1)
     seg_mean = np.array([x[a:b].mean() for a, b in sample_bounds])
     seg_std = np.array([x[a:b].std() for a, b in sample_bounds])
-    # standardise only what is used (no full-length copy of a long record)
-    centre = float(seg_mean.mean())
-    spread = float(np.sqrt(np.mean(seg_std**2 + (seg_mean - centre) ** 2))) or 1.0
     database, queries = [], []  # record indices; queries are positions in the database
     for a, b in bounds:
         length = int(b - a)
@@ -237,27 +289,17 @@ def stationarity_test(
             base = a + np.sort(rng.choice(length, size=int(max_points), replace=False))
         database.append(base)
         queries.append(np.sort(rng.choice(base.size, min(base.size, max_vectors), False)))
-    gamma = np.empty((s, s))
-    for i, base in enumerate(database):
-        points = (vectors[base] - centre) / spread
-        tree = neighbour_tree(points)
-        for j, q in enumerate(queries):
-            if i == j:
-                found = nearest_neighbours(
-                    points, k, theiler=theiler, queries=q, tree=tree, times=base
-                )
-            else:
-                query_points = (vectors[database[j][q]] - centre) / spread
-                found = nearest_in(points, query_points, k, tree=tree)
-            ok = found.indices >= 0
-            futures = np.where(ok, future[base[np.maximum(found.indices, 0)]], 0.0)
-            prediction = futures.sum(axis=1) / np.maximum(ok.sum(axis=1), 1)
-            error = (future[database[j][q]] - prediction) / spread
-            gamma[i, j] = np.sqrt(np.mean(error**2))
+    layout = (dimension, delay, theiler, k, sample_bounds, database, queries)
+    gamma = _cross_prediction(x, *layout)
     diag = np.diag(gamma)
-    dissimilarity = gamma + gamma.T - diag[:, None] - diag[None, :]
-    np.fill_diagonal(dissimilarity, 0.0)
-    statistic, p_value = _mantel(dissimilarity, n_permutations, rng)
+    dissimilarity = _excess(gamma)
+    statistic, p_permutation = _mantel(dissimilarity, n_permutations, rng)
+    if n_surrogates is None:
+        n_surrogates = max(1, round(1 / alpha) - 1)
+    p_surrogates, used = None, 0
+    if p_permutation <= alpha and n_surrogates > 0:
+        p_surrogates, used = _surrogate_p(x, layout, statistic, n_surrogates, alpha, rng)
+    p_value = p_permutation if p_surrogates is None else max(p_permutation, p_surrogates)
     split, between, within = _best_split(dissimilarity)
     params["vectors_per_segment"] = int(min(q.size for q in queries))
     params["neighbours"] = k
@@ -278,7 +320,72 @@ def stationarity_test(
         segment_distance=dissimilarity.sum(axis=1) / (s - 1),
         n_permutations=int(n_permutations),
         parameters=params,
+        p_permutation=p_permutation,
+        p_surrogates=p_surrogates,
+        n_surrogates=used,
     )
+
+
+def _cross_prediction(x, dimension, delay, theiler, k, sample_bounds, database, queries):
+    """gamma_ij (S, S): the locally constant predictor's error for segment j's futures
+    from segment i's database vectors, in standard deviations of the segments pooled."""
+    vectors = delay_embed(x, dimension, delay)[:-delay]  # vectors with a future one delay on
+    future = x[dimension * delay :]
+    seg_mean = np.array([x[a:b].mean() for a, b in sample_bounds])
+    seg_var = np.array([x[a:b].var() for a, b in sample_bounds])
+    # standardise only what is used (no full-length copy of a long record)
+    centre = float(seg_mean.mean())
+    spread = float(np.sqrt(np.mean(seg_var + (seg_mean - centre) ** 2))) or 1.0
+    s = len(database)
+    targets = [database[j][q] for j, q in enumerate(queries)]  # record indices predicted
+    every = np.concatenate(targets)
+    owner = np.repeat(np.arange(s), [t.size for t in targets])
+    query_points = (vectors[every] - centre) / spread
+    gamma = np.empty((s, s))
+    for i, base in enumerate(database):
+        points = (vectors[base] - centre) / spread
+        tree = neighbour_tree(points)
+        # all other segments' points in one search; segment i's own with its window
+        found = nearest_in(points, query_points, k, tree=tree)
+        own = nearest_neighbours(
+            points, k, theiler=theiler, queries=queries[i], tree=tree, times=base
+        )
+        indices = found.indices
+        indices[owner == i] = own.indices
+        ok = indices >= 0
+        futures = np.where(ok, future[base[np.maximum(indices, 0)]], 0.0)
+        prediction = futures.sum(axis=1) / np.maximum(ok.sum(axis=1), 1)
+        squared = ((future[every] - prediction) / spread) ** 2
+        gamma[i] = np.sqrt(np.bincount(owner, squared, s) / np.bincount(owner, minlength=s))
+    return gamma
+
+
+def _excess(gamma: np.ndarray) -> np.ndarray:
+    """D_ij = gamma_ij + gamma_ji - gamma_ii - gamma_jj, zero diagonal."""
+    diag = np.diag(gamma)
+    dissimilarity = gamma + gamma.T - diag[:, None] - diag[None, :]
+    np.fill_diagonal(dissimilarity, 0.0)
+    return dissimilarity
+
+
+def _surrogate_p(x, layout, observed, n_surrogates, alpha, rng) -> tuple[float, int]:
+    """Rank p-value of the Mantel statistic among those of phase-randomised surrogates of
+    the whole record, with the segments, subsamples and predictor of the data; sampled
+    sequentially (Besag & Clifford, Biometrika 78, 301 (1991)): once h surrogates reach
+    the observed value, where h - 1 = the most exceedances that still reject at ``alpha``
+    + 1, the record cannot be flagged and p = h / (surrogates drawn). Returns (p, drawn)."""
+    n = int(n_surrogates)
+    h = max(1, int(np.floor(alpha * (n + 1) + 1e-9)))  # flagged iff fewer than h reach it
+    values = np.sort(x)
+    exceed = 0
+    for drawn in range(1, n + 1):
+        z = np.empty_like(x)
+        z[np.argsort(phase_randomised(x, rng))] = values  # the data's values, by rank
+        if _mantel_statistic(_excess(_cross_prediction(z, *layout))) >= observed - 1e-12:
+            exceed += 1
+            if exceed >= h and drawn < n:
+                return exceed / drawn, drawn
+    return (1 + exceed) / (1 + n), n
 
 
 def _untested(reason, alpha, params) -> StationarityTest:
@@ -297,7 +404,7 @@ def _mantel(dissimilarity: np.ndarray, n_permutations: int, rng) -> tuple[float,
     p-value (1 + #{orderings at least as correlated}) / (1 + n_permutations)."""
     s = dissimilarity.shape[0]
     i, j = np.triu_indices(s, 1)
-    d = dissimilarity[i, j] - dissimilarity[i, j].mean()
+    d = dissimilarity[i, j] - dissimilarity[i, j].mean()  # (also in _mantel_statistic)
     lag = np.abs(i - j).astype(np.float64)
     lag_c = lag - lag.mean()  # every ordering has the same multiset of lags
     norm = np.sqrt(np.sum(d * d) * np.sum(lag_c * lag_c))
@@ -309,6 +416,16 @@ def _mantel(dissimilarity: np.ndarray, n_permutations: int, rng) -> tuple[float,
     null = lags @ d / norm
     exceed = int(np.count_nonzero(null >= observed - 1e-12))
     return observed, (1 + exceed) / (1 + int(n_permutations))
+
+
+def _mantel_statistic(dissimilarity: np.ndarray) -> float:
+    """Mantel correlation of D_ij (i < j) with |i - j| (0 when D is constant)."""
+    i, j = np.triu_indices(dissimilarity.shape[0], 1)
+    d = dissimilarity[i, j] - dissimilarity[i, j].mean()
+    lag = np.abs(i - j).astype(np.float64)
+    lag -= lag.mean()
+    norm = np.sqrt(np.sum(d * d) * np.sum(lag * lag))
+    return float(d @ lag / norm) if norm > 0 else 0.0
 
 
 def _best_split(dissimilarity: np.ndarray) -> tuple[int, float, float]:
