@@ -329,8 +329,18 @@ def _growth(dims: np.ndarray, estimates: np.ndarray) -> float | None:
 
 # d ln erf(u) / d ln u = 1/2 at u = 0.990: where Gaussian noise of std sigma has halved its
 # contribution to the slope growth, r = 2 * 0.990 * sigma (max norm: each coordinate adds a
-# factor P(|dx| < r) = erf(r / (2 sigma)) to C_m)
+# factor P(|dx| < r) = erf(r / (2 sigma)) to C_m; Schreiber 1993, PRE 48, R13, reads the
+# noise level from this m-dependence of C_m(r); Kantz & Schreiber 2004, sec. 6.7).
+# Measured with the pipeline (N = 2*10^4): Lorenz x + 1, 2, 5, 10 %, five seeds,
+# sigma / truth = 0.97-1.11; Henon x + the same, three seeds, 1.005-1.056
 HALF_GROWTH_U = 0.98994
+
+# a crossover counts only when the growth stays >= 1/2 down to this factor below it: the
+# noise's share rises monotonically below r_c (to 0.65 at r_c / 1.25, u = 0.79), while
+# Poisson scatter of the few pairs at the smallest radii makes brief excursions; measured
+# (Lorenz x, N = 2*10^4, five seeds): 1-2 % noise keeps >= 1/2 over a factor 1.5-2.1, a
+# clean record's one excursion (seed 2) over a factor 1.1
+CONFIRM_FACTOR = 1.25
 
 
 @dataclass(frozen=True)
@@ -339,8 +349,13 @@ class NoiseLevel:
     of Popp & Stelter 1990; Kantz & Schreiber 2004, sec. 6.7): below the noise level the
     slopes grow with m (C_m ~ r^m, noise fills every dimension), above it they saturate.
 
-    ``crossover``: the radius where the growth per added dimension falls through 1/2 (None
-    when the slopes are saturated down to the smallest radius resolved, ``resolved``).
+    ``crossover``: the radius where the growth per added dimension falls through 1/2 and
+    stays at or above 1/2 down to a factor ``CONFIRM_FACTOR`` below it (None when the
+    slopes are saturated down to the smallest radius resolved, ``resolved``: the smallest
+    radius with ``min_pairs`` pairs in the highest dimension used, times
+    ``CONFIRM_FACTOR``). The dimensions used are the ``top_dimensions`` from the embedding
+    dimension m* on (without saturation: from the first m above the top dimension's
+    median slope plus one, since below m ~ D2 the attractor's own slopes grow with m).
     ``sigma``/``uncertainty``: the Gaussian noise standard deviation that puts the
     crossover there, sigma = crossover / (2 u), d ln erf(u)/d ln u = 1/2 (u = 0.990), and
     its spread over the pairs of consecutive top dimensions (at least half a radius step).
@@ -365,6 +380,12 @@ def noise_level(
     first = 0
     if dimension.embedding_dimension is not None:
         first = int(np.searchsorted(dims, max(dimension.embedding_dimension, 2)))
+    elif dimension.by_dimension.size and np.isfinite(dimension.by_dimension[-1]):
+        # no saturation: below m ~ D the slopes grow by ~1 per dimension at every r (the
+        # attractor's own), so start above the top dimension's median slope, an upper
+        # bound of D (noise only raises it); measured Lorenz + 10 %, N = 2*10^4, no
+        # region: rows m = 1..4 put sigma 1.6x too high, m = 4..7 within 3 %
+        first = int(np.searchsorted(dims, dimension.by_dimension[-1] + 1.0))
     first = min(first, dims.size - k)
     rows = slice(first, first + k)
     if log_r.size < 2 or k < 2:
@@ -374,7 +395,9 @@ def noise_level(
     usable = top_counts >= region.min_pairs
     if not usable.any():
         return NoiseLevel(None, None, None, None)
-    resolved = float(np.exp(log_r[usable][0]))
+    # the smallest crossover that could be confirmed (CONFIRM_FACTOR above the smallest
+    # usable radius): "below the smallest radius resolved" means below this
+    resolved = float(CONFIRM_FACTOR * np.exp(log_r[usable][0]))
     # search below the scaling region (or everywhere without one)
     top = log_r.size - 1
     if dimension.scaling_region is not None:
@@ -385,13 +408,19 @@ def noise_level(
     pairs = np.diff(slopes[rows], axis=0) / np.diff(m)[:, None]  # consecutive dimensions
 
     def crossing(g: np.ndarray) -> float | None:
-        # from the top of the search range down: the first fall of g through 1/2
+        # from the top of the search range down: the first fall of g through 1/2 that
+        # stays fallen (g >= 1/2 at every usable radius down to CONFIRM_FACTOR below it)
         for i in range(min(top, log_r.size - 1), 0, -1):
             if not usable[i - 1]:
                 return None
             if g[i] < 0.5 <= g[i - 1]:
                 t = (0.5 - g[i]) / (g[i - 1] - g[i])
-                return float(np.exp(log_r[i] + t * (log_r[i - 1] - log_r[i])))
+                log_c = log_r[i] + t * (log_r[i - 1] - log_r[i])
+                below = np.arange(i - 1, -1, -1)
+                below = below[: np.searchsorted(-log_r[below], np.log(CONFIRM_FACTOR) - log_c) + 1]
+                reach = log_r[below[-1]] <= log_c - np.log(CONFIRM_FACTOR)
+                if reach and usable[below].all() and (g[below] >= 0.5).all():
+                    return float(np.exp(log_c))
         return None
 
     r_c = crossing(growth)

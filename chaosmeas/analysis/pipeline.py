@@ -18,6 +18,7 @@ import numpy as np
 from chaosmeas.analysis.correlation import (
     CorrelationSum,
     correlation_sum,
+    default_radii,
     default_theiler,
     fixed_mass_correlation_sum,
 )
@@ -73,6 +74,10 @@ MIN_VECTORS = 200
 CAO_MAX_VECTORS = 5000
 CAO_MAX_DIM = 6
 
+# radii per block of the fixed-mass sums (fixed_mass_correlation_sum's default): the radii
+# added below default_radii's come in whole blocks, so the blocks above are unchanged
+SUM_BLOCK = 8
+
 
 @dataclass(frozen=True)
 class AnalysisConfig:
@@ -105,6 +110,9 @@ class AnalysisConfig:
     theiler: int | None = None
     norm: str = "max"
     n_radii: int = 100
+    # measured (Lorenz x + 1, 2 %, N = 2*10^4): 3 resolves the growth of the slopes below
+    # the crossover; without it 1-2 % noise read "below the smallest radius resolved"
+    noise_radii_factor: float = 3.0
     n_surrogates: int = 19
     seed: int = 0
     surrogates: str = "auto"
@@ -452,6 +460,10 @@ def _validate(values, sampling_rate, config: AnalysisConfig) -> tuple[np.ndarray
         raise InputError(f"sampling rate must be a positive number, got {sampling_rate!r}")
     if config.denoise is not None and config.denoise not in METHODS:
         raise InputError(f"denoise must be one of {', '.join(METHODS)}, got {config.denoise!r}")
+    if not (math.isfinite(config.noise_radii_factor) and config.noise_radii_factor >= 1.0):
+        raise InputError(
+            f"noise_radii_factor must be a number >= 1, got {config.noise_radii_factor!r}"
+        )
     if config.surrogates not in ("auto", "always", "never"):
         raise InputError(
             f"surrogates must be 'auto', 'always' or 'never', got {config.surrogates!r}"
@@ -774,15 +786,29 @@ def _cao(x, tau, theiler, max_dim, warnings) -> CaoEstimate | None:
 
 def _correlation_sums(x, tau, theiler, config: AnalysisConfig, progress) -> CorrelationSum:
     """Fixed-mass sums over the whole record, or exact all-pairs counts when
-    ``config.pairs_per_radius`` is None."""
+    ``config.pairs_per_radius`` is None, on the radii of :func:`_radii`."""
     dims = range(1, config.max_dim + 1)
     common = dict(
-        n_radii=config.n_radii, theiler=theiler, norm=config.norm, seed=config.seed,
-        progress=progress,
+        radii=_radii(x, tau, theiler, config), theiler=theiler, norm=config.norm,
+        seed=config.seed, progress=progress,
     )  # fmt: skip
     if config.pairs_per_radius is None:
         return correlation_sum(x, dims, tau, **common)
     return fixed_mass_correlation_sum(
         x, dims, tau, target_pairs=config.pairs_per_radius,
-        min_references=config.min_references, **common,
+        min_references=config.min_references, block=SUM_BLOCK, **common,
     )  # fmt: skip
+
+
+def _radii(x, tau, theiler, config: AnalysisConfig) -> np.ndarray:
+    """:func:`~chaosmeas.analysis.correlation.default_radii` continued below its smallest
+    radius at the same log spacing, by whole blocks of ``SUM_BLOCK`` radii, down at least
+    a factor ``config.noise_radii_factor``: room for the noise level's crossover."""
+    radii = default_radii(
+        x, config.n_radii, dimension=config.max_dim, delay=tau, theiler=theiler,
+        norm=config.norm, seed=config.seed,
+    )  # fmt: skip
+    step = math.log(radii[1] / radii[0])
+    blocks = math.ceil(math.log(config.noise_radii_factor) / step / SUM_BLOCK)
+    below = radii[0] * np.exp(-step * np.arange(blocks * SUM_BLOCK, 0, -1))
+    return np.concatenate([below, radii])
