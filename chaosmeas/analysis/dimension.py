@@ -336,11 +336,12 @@ def _growth(dims: np.ndarray, estimates: np.ndarray) -> float | None:
 HALF_GROWTH_U = 0.98994
 
 # a crossover counts only when the growth stays >= 1/2 down to this factor below it: the
-# noise's share rises monotonically below r_c (to 0.65 at r_c / 1.25, u = 0.79), while
-# Poisson scatter of the few pairs at the smallest radii makes brief excursions; measured
-# (Lorenz x, N = 2*10^4, five seeds): 1-2 % noise keeps >= 1/2 over a factor 1.5-2.1, a
-# clean record's one excursion (seed 2) over a factor 1.1
-CONFIRM_FACTOR = 1.25
+# noise's share rises monotonically below r_c (to 0.75 at r_c / 1.5, u = 0.66), while the
+# Poisson scatter of the few pairs near the smallest usable radius makes brief excursions.
+# Measured: Lorenz x, N = 2*10^4, five seeds, 1-2 % noise keeps >= 1/2 over a factor
+# 1.5-2.1 below r_c; the clean excursions (Lorenz seed 2; labelled set: model_b_D0.04,
+# beam_c_fig15c, plate_d_rim at level 0, read as 0.2-1.2 % with 1.25) end within 1.4
+CONFIRM_FACTOR = 1.5
 
 
 @dataclass(frozen=True)
