@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from chaosmeas.analysis.embedding import delay_embed
+from chaosmeas.analysis.embedding import as_series, delay_embed
 from chaosmeas.errors import InputError
 
 
@@ -27,6 +27,18 @@ def test_is_read_only_view_without_copy():
     # a change of the series shows through the view: nothing was copied
     x[5] = -1.0
     assert v[0, 1] == -1.0 and v[5, 0] == -1.0
+
+
+def test_series_reach_the_kernels_writable_and_copied_only_when_read_only():
+    # the readers hand out read-only arrays; numba types those apart from writable ones and
+    # would compile every kernel a second time for them
+    x = np.arange(100.0)
+    assert as_series(x) is x
+    frozen = x.copy()
+    frozen.flags.writeable = False
+    y = as_series(frozen)
+    assert y.flags.writeable and y.flags.c_contiguous
+    assert np.array_equal(y, x) and not np.shares_memory(y, frozen)
 
 
 def test_too_short_names_minimum():

@@ -21,9 +21,13 @@ def minimum_length(dimension: int, delay: int, n_vectors: int = 1) -> int:
 
 
 def as_series(x, what: str = "series") -> np.ndarray:
-    """The one check of a measured series: one-dimensional and finite, as contiguous
-    float64 (no copy when it already is). ``what`` names it in the messages."""
+    """The one check of a measured series: one-dimensional and finite, as contiguous,
+    writable float64 (no copy when it already is; a read-only array, as the readers
+    return, is copied, so that the compiled kernels see one array type and are compiled
+    once, not once more for read-only input). ``what`` names it in the messages."""
     x = np.ascontiguousarray(x, dtype=np.float64)
+    if not x.flags.writeable:
+        x = x.copy()
     if x.ndim != 1:
         raise InputError(f"the {what} must be one-dimensional, got shape {x.shape}")
     if not np.all(np.isfinite(x)):
