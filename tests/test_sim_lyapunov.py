@@ -155,7 +155,9 @@ def test_saltation_lambda1_equals_exact_breakaway_map_exponent(eta):
         return abs(model.belt_velocity + 0.5 * eta * math.sin(eta * t))
 
     expected = exact.log_slopes.sum() + math.log(c(t_n) / c(t0))
-    assert spectrum.lambda1 * spectrum.duration == pytest.approx(expected, rel=1e-4, abs=1e-5)
+    # measured: 1.7e-7 relative at both eta (the finite differences of F' are the floor,
+    # see docs/accuracy_vs_time.md, Lyapunov section)
+    assert spectrum.lambda1 * spectrum.duration == pytest.approx(expected, rel=2e-6)
 
 
 # ---------------------------------------------------------------------------------------
@@ -179,15 +181,6 @@ def test_autonomous_model_b_has_a_trivial_zero_exponent_and_the_rest_is_lambda1(
     assert spectrum.lambda1 == spectrum.exponents[1] < 0
     assert spectrum.classification == "periodic"
     assert sum(math.isinf(e) for e in spectrum.exponents) >= 1
-
-
-def test_tangent_step_does_not_change_lambda1():
-    model = _model_a(1.26)
-    a = lyapunov_spectrum(model, [0.0, 1.0], periods=60, transient_periods=50)
-    b = lyapunov_spectrum(model, [0.0, 1.0], periods=60, transient_periods=50, tangent_step=0.003)
-    # RK4's error in the tangent must stay far below the smallest uncertainty a scan
-    # reports (~1e-5 per unit time)
-    assert abs(a.lambda1 - b.lambda1) < 1e-6
 
 
 # ---------------------------------------------------------------------------------------

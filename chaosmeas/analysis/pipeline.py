@@ -18,6 +18,7 @@ import numpy as np
 from chaosmeas.analysis.correlation import (
     CorrelationSum,
     correlation_sum,
+    default_radii,
     default_theiler,
     fixed_mass_correlation_sum,
 )
@@ -73,6 +74,10 @@ MIN_VECTORS = 200
 CAO_MAX_VECTORS = 5000
 CAO_MAX_DIM = 6
 
+# radii per block of the fixed-mass sums (fixed_mass_correlation_sum's default): the radii
+# added below default_radii's come in whole blocks, so the blocks above are unchanged
+SUM_BLOCK = 8
+
 
 @dataclass(frozen=True)
 class AnalysisConfig:
@@ -81,8 +86,9 @@ class AnalysisConfig:
 
     ``delay``/``theiler``: override the automatic choices (samples). ``n_radii`` log-spaced
     radii from the data's nearest-neighbour scale to its diameter. The correlation sums
-    use every delay vector of the record as a partner and add reference points per block
-    of radii until m = ``max_dim`` has ``pairs_per_radius`` pairs (and at least
+    use every delay vector of the record as a partner (in m >= 2 a random subset of them
+    at large radii, where a neighbourhood is most of the record) and add reference points
+    per block of radii until m = ``max_dim`` has ``pairs_per_radius`` pairs (and at least
     ``min_references`` reference points were used;
     :func:`~chaosmeas.analysis.correlation.fixed_mass_correlation_sum`);
     ``pairs_per_radius=None`` counts every pair exactly (O(N^2): ``--preset accurate``),
@@ -105,6 +111,9 @@ class AnalysisConfig:
     theiler: int | None = None
     norm: str = "max"
     n_radii: int = 100
+    # measured (Lorenz x + 1, 2 %, N = 2*10^4): 3 resolves the growth of the slopes below
+    # the crossover; without it 1-2 % noise read "below the smallest radius resolved"
+    noise_radii_factor: float = 3.0
     n_surrogates: int = 19
     seed: int = 0
     surrogates: str = "auto"
@@ -233,6 +242,7 @@ class Analysis:
                 "pairs_per_radius": self.config.pairs_per_radius,
                 "reference_points": _floats(cs.references) if cs.references is not None else None,
                 "pairs_top_dimension": _floats(cs.support[-1]),
+                "partners": _floats(cs.partners) if cs.partners is not None else None,
                 "stride": int(self.stride),
                 "effective_rate_hz": rate / self.stride if rate else None,
                 "delay_vectors_span_samples": int(
@@ -301,6 +311,9 @@ def _stationarity_dict(test: StationarityTest | None, parts: tuple) -> dict:
         "tested": True,
         "stationary": bool(test.stationary),
         "p_value": test.p_value,
+        "p_permutation": test.p_permutation,
+        "p_surrogates": test.p_surrogates,
+        "n_surrogates": int(test.n_surrogates),
         "statistic": test.statistic,
         "n_segments": int(test.n_segments),
         "segment_bounds": [[int(a), int(b)] for a, b in test.bounds],
@@ -452,6 +465,10 @@ def _validate(values, sampling_rate, config: AnalysisConfig) -> tuple[np.ndarray
         raise InputError(f"sampling rate must be a positive number, got {sampling_rate!r}")
     if config.denoise is not None and config.denoise not in METHODS:
         raise InputError(f"denoise must be one of {', '.join(METHODS)}, got {config.denoise!r}")
+    if not (math.isfinite(config.noise_radii_factor) and config.noise_radii_factor >= 1.0):
+        raise InputError(
+            f"noise_radii_factor must be a number >= 1, got {config.noise_radii_factor!r}"
+        )
     if config.surrogates not in ("auto", "always", "never"):
         raise InputError(
             f"surrogates must be 'auto', 'always' or 'never', got {config.surrogates!r}"
@@ -774,15 +791,29 @@ def _cao(x, tau, theiler, max_dim, warnings) -> CaoEstimate | None:
 
 def _correlation_sums(x, tau, theiler, config: AnalysisConfig, progress) -> CorrelationSum:
     """Fixed-mass sums over the whole record, or exact all-pairs counts when
-    ``config.pairs_per_radius`` is None."""
+    ``config.pairs_per_radius`` is None, on the radii of :func:`_radii`."""
     dims = range(1, config.max_dim + 1)
     common = dict(
-        n_radii=config.n_radii, theiler=theiler, norm=config.norm, seed=config.seed,
-        progress=progress,
+        radii=_radii(x, tau, theiler, config), theiler=theiler, norm=config.norm,
+        seed=config.seed, progress=progress,
     )  # fmt: skip
     if config.pairs_per_radius is None:
         return correlation_sum(x, dims, tau, **common)
     return fixed_mass_correlation_sum(
         x, dims, tau, target_pairs=config.pairs_per_radius,
-        min_references=config.min_references, **common,
+        min_references=config.min_references, block=SUM_BLOCK, **common,
     )  # fmt: skip
+
+
+def _radii(x, tau, theiler, config: AnalysisConfig) -> np.ndarray:
+    """:func:`~chaosmeas.analysis.correlation.default_radii` continued below its smallest
+    radius at the same log spacing, by whole blocks of ``SUM_BLOCK`` radii, down at least
+    a factor ``config.noise_radii_factor``: room for the noise level's crossover."""
+    radii = default_radii(
+        x, config.n_radii, dimension=config.max_dim, delay=tau, theiler=theiler,
+        norm=config.norm, seed=config.seed,
+    )  # fmt: skip
+    step = math.log(radii[1] / radii[0])
+    blocks = math.ceil(math.log(config.noise_radii_factor) / step / SUM_BLOCK)
+    below = radii[0] * np.exp(-step * np.arange(blocks * SUM_BLOCK, 0, -1))
+    return np.concatenate([below, radii])
