@@ -42,7 +42,8 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError, SimulationError
-from chaosmeas.sim import dynamics, events, integrator, observe
+from chaosmeas.sim import bernstein, dop853, dynamics, events, integrator, observe
+from chaosmeas.sim.bernstein import poly_scratch, slip_events
 from chaosmeas.sim.compiled import announce_compilation, refresh_if_sources_changed
 from chaosmeas.sim.dynamics import (
     KernelModel,
@@ -59,7 +60,6 @@ from chaosmeas.sim.dynamics import (
     update_phase,
 )
 from chaosmeas.sim.events import (
-    first_slip_event,
     first_stuck_release,
     new_scratch,
     sample_reactions,
@@ -68,13 +68,14 @@ from chaosmeas.sim.events import (
 from chaosmeas.sim.integrator import (
     IntegratorOptions,
     Tolerances,
-    attempt_step,
+    accept_dense,
     dense_value,
-    fill_dense,
     kernel_tolerances,
     linear_dense,
-    new_stepper,
-    next_step_size,
+    scheme,
+    step_size,
+    step_workspace,
+    try_step,
 )
 from chaosmeas.sim.models import friction
 from chaosmeas.sim.models.paper import StickSlipModel
@@ -274,12 +275,15 @@ def _stuck_phase(mdl, tol, run, rec, log, t_end, mask, rc, work):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def integrate(mdl, tol, run, rec, log, stop):
+def integrate(mdl, tol, run, rec, log, stop, method):
     """Advance ``run`` (t, y, modes) towards stop.t_end; resumable after any return.
 
     mdl: :class:`~chaosmeas.sim.dynamics.KernelModel`, tol:
     :class:`~chaosmeas.sim.integrator.Tolerances`, run: :class:`RunState`, rec and log:
-    the observers' buffers, stop: :class:`Stop`. Returns a kernel code (DONE, ...).
+    the observers' buffers, stop: :class:`Stop`, method: the Runge-Kutta method's tag
+    (:func:`chaosmeas.sim.integrator.scheme`; its type picks the stepper, the dense output
+    and the slip-event search at compile time, one compiled kernel per method). Returns a
+    kernel code (DONE, ...).
 
     Every array the step loop touches is taken out of its named tuple here, once, and
     the per-step helpers get those arrays (or scalars), never a named tuple: numba
@@ -298,8 +302,10 @@ def integrate(mdl, tol, run, rec, log, stop):
     k = modes.size
     m = y.size
     n = m // 2
-    stepper = new_stepper(m)
+    stepper = step_workspace(method, m)
     ks, y_stage, y_new, rc = stepper.ks, stepper.y_stage, stepper.y_new, stepper.dense
+    fsal = method.fsal
+    poly = poly_scratch(rc.shape[0])
     phase = new_phase(n, k)
     lin, drive, const, slip_dir = phase.lin, phase.drive, phase.const, phase.slip_dir
     phase_modes = phase.modes
@@ -360,8 +366,8 @@ def integrate(mdl, tol, run, rec, log, stop):
             return ERR_UNDERFLOW
         if phase_stale(phase_modes, modes):
             update_phase(mdl, phase, modes, mask)
-        err = attempt_step(
-            g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+        err = try_step(
+            method, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
             y_stage, y_new, 0 if need_k1 else 1, rtol, atol,
         )  # fmt: skip
         need_k1 = False
@@ -373,7 +379,7 @@ def integrate(mdl, tol, run, rec, log, stop):
             clock[CLOCK_H] = 0.1 * h
             counters[C_REJECTED] += 1
             continue
-        h_next = next_step_size(err, h, clock[CLOCK_FACOLD])
+        h_next = step_size(method, err, h, clock[CLOCK_FACOLD])
         if err > 1.0:
             clock[CLOCK_H] = h_next
             counters[C_REJECTED] += 1
@@ -385,11 +391,14 @@ def integrate(mdl, tol, run, rec, log, stop):
                 return ERR_STIFF
         else:
             counters[C_SMALL_STEPS] = 0
-        fill_dense(y, h, ks, y_new, rc)
+        accept_dense(
+            method, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+            y_stage, y_new, rc,
+        )  # fmt: skip
 
         # ---- events: slip contacts exactly on their polynomial, stuck ones sampled
-        theta_event, contact = first_slip_event(
-            g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
+        theta_event, contact = slip_events(
+            method, g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h, poly
         )
         if mask != 0:
             sample_reactions(mdl, phase, modes, rc, t, h, y, y_new, work)
@@ -406,7 +415,7 @@ def integrate(mdl, tol, run, rec, log, stop):
             clock[CLOCK_T] = t_end if last else t + h
             for i in range(m):
                 y[i] = y_new[i]
-                ks[0, i] = ks[6, i]
+                ks[0, i] = ks[fsal, i]
             for j in range(k):
                 if modes[j] != 0:
                     armed[j] = armed_next[j]
@@ -709,6 +718,7 @@ def simulate(
     tol: Tolerances = kernel_tolerances(options, h_max, slowest_period(model))
     counters = np.zeros(N_COUNTERS, dtype=np.int64)
     counters[C_SECTION_NEXT] = m_start
+    method = scheme(options.method)
     announce_compilation(integrate, decide_initial_modes)
     modes = np.zeros(k, dtype=np.int64)
     decide_initial_modes(mdl, t0, y, modes)
@@ -726,7 +736,7 @@ def simulate(
         section_target=np.int64(-1 if section_target is None else section_target),
     )
     while True:
-        code = integrate(mdl, tol, run, rec, log, stop)
+        code = integrate(mdl, tol, run, rec, log, stop, method)
         if code in (DONE, SECTION_TARGET):
             break
         if code == YIELDED:
@@ -749,8 +759,9 @@ def simulate(
 
 # numba's cache stamp covers the defining file only; the kernels compile in these modules
 refresh_if_sources_changed(
-    integrate, sys.modules[__name__], dynamics, events, integrator, observe, friction
-)
+    integrate, sys.modules[__name__], dynamics, events, integrator, dop853, bernstein, observe,
+    friction,
+)  # fmt: skip
 refresh_if_sources_changed(decide_initial_modes, dynamics, friction)
 
 __all__ = [

@@ -9,6 +9,13 @@ in the nested form
 
 on which events are located (:mod:`chaosmeas.sim.events`). The stages evaluate the
 assembled vector field of the current phase (:func:`chaosmeas.sim.dynamics.phase_field`).
+
+The second method, DOP853 (:mod:`chaosmeas.sim.dop853`, 8th order, 7th-order dense output
+in the same nested form with eight rows), is chosen by ``IntegratorOptions.method``. The
+engine's kernel takes the method as a :class:`Scheme` tag whose *type* (:class:`DP54` or
+:class:`DOP853`) selects the stepper at compile time through the dispatchers below
+(:func:`step_workspace`, :func:`try_step`, :func:`step_size`, :func:`accept_dense`), so a
+run compiles only the kernel of its own method.
 """
 
 from __future__ import annotations
@@ -19,8 +26,10 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from chaosmeas.errors import InputError
+from chaosmeas.sim import dop853
 from chaosmeas.sim.dynamics import phase_field
 
 # Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, II.5)
@@ -55,9 +64,21 @@ DP_STAGES = 7
 DP_DENSE_ROWS = 5
 
 
+# the Runge-Kutta methods of the engine, by the name the scene's [integrator] method and
+# --method take
+METHODS = {
+    "DP54": "Dormand-Prince 5(4), 4th-order dense output (DOPRI5)",
+    "DOP853": "Dormand-Prince 8(5,3), 7th-order dense output (DOP853)",
+}
+DEFAULT_METHOD = "DP54"
+
+
 @dataclass(frozen=True)
 class IntegratorOptions:
-    """Tolerances and guards of :func:`chaosmeas.sim.engine.simulate`.
+    """Tolerances, method and guards of :func:`chaosmeas.sim.engine.simulate`.
+
+    ``method``: ``"DP54"`` (Dormand-Prince 5(4), the default) or ``"DOP853"``
+    (Dormand-Prince 8(5,3)); see :data:`METHODS`.
 
     ``h_max`` is further limited to 1/8 of the forcing period for forced models.
     ``max_events_per_time`` caps transitions per unit of model time (chattering/Zeno
@@ -76,8 +97,14 @@ class IntegratorOptions:
     max_events: int | None = None
     stiff_ratio: float = 1e5
     stiff_steps: int = 1000
+    method: str = DEFAULT_METHOD
 
     def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            choices = ", ".join(f"{name!r} ({what})" for name, what in METHODS.items())
+            raise InputError(
+                f"integrator method {self.method!r} is unknown; choose one of {choices}"
+            )
         for key in ("rtol", "atol", "event_tol", "h_max", "max_events_per_time", "stiff_ratio"):
             value = getattr(self, key)
             if not (value > 0):
@@ -138,12 +165,16 @@ def new_stepper(m):
 
 @njit(cache=True, error_model="numpy")
 def dense_value(rc, theta, out):
-    """The continuous extension at theta in [0, 1] (nested form of Hairer's CONTD5)."""
+    """The continuous extension at theta in [0, 1]: the nested form
+    r0 + theta (r1 + (1 - theta) (r2 + theta (r3 + ...))) of any number of rows, Hairer's
+    CONTD5 (5 rows, DP5(4)) or CONTD8 (8 rows, DOP853), evaluated from the innermost row."""
     t1 = 1.0 - theta
+    last = rc.shape[0] - 1
     for i in range(out.size):
-        out[i] = rc[0, i] + theta * (
-            rc[1, i] + t1 * (rc[2, i] + theta * (rc[3, i] + t1 * rc[4, i]))
-        )
+        acc = rc[last, i]
+        for r in range(last - 1, -1, -1):
+            acc = rc[r, i] + (theta if r % 2 == 0 else t1) * acc
+        out[i] = acc
 
 
 @njit(cache=True, error_model="numpy")
@@ -239,3 +270,137 @@ def fill_dense(y, h, ks, y_new, rc):
             + D6 * ks[5, i]
             + D7 * ks[6, i]
         )
+
+
+# ---------------------------------------------------------------------------------------
+# the method as a compile-time choice
+
+
+class DP54(NamedTuple):
+    """Tag of Dormand-Prince 5(4) for the kernel: its stage rows and FSAL row."""
+
+    stages: np.int64
+    fsal: np.int64
+
+
+class DOP853(NamedTuple):
+    """Tag of DOP853 for the kernel: its stage rows (with the dense output's) and FSAL row."""
+
+    stages: np.int64
+    fsal: np.int64
+
+
+Scheme = DP54 | DOP853
+
+
+def scheme(method: str) -> Scheme:
+    """The kernel's tag of the method named ``method`` (a key of :data:`METHODS`)."""
+    if method == "DP54":
+        return DP54(np.int64(DP_STAGES), np.int64(DP_STAGES - 1))
+    if method == "DOP853":
+        return DOP853(np.int64(dop853.DOP_STAGES_DENSE), np.int64(dop853.DOP_FSAL))
+    raise InputError(f"integrator method {method!r} is unknown; choose one of {', '.join(METHODS)}")
+
+
+def _tag(scheme_type) -> type | None:
+    return getattr(scheme_type, "instance_class", None)
+
+
+def step_workspace(scheme, m):
+    """The :class:`Stepper` of ``scheme`` for a state of m entries (compiled dispatch)."""
+    raise NotImplementedError("compiled code only")
+
+
+def try_step(
+    scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+    y_stage, y_new, first_stage, rtol, atol,
+):  # fmt: skip
+    """One step of ``scheme`` (:func:`attempt_step` / :func:`chaosmeas.sim.dop853.attempt_step`);
+    the scaled error norm (compiled dispatch)."""
+    raise NotImplementedError("compiled code only")
+
+
+def step_size(scheme, err, h, facold):
+    """The next step size of ``scheme``'s control (compiled dispatch)."""
+    raise NotImplementedError("compiled code only")
+
+
+def accept_dense(
+    scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+    y_stage, y_new, rc,
+):  # fmt: skip
+    """Dense-output rows of an accepted step of ``scheme`` (DOP853 evaluates its last and
+    extra stages here; compiled dispatch)."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(step_workspace, inline="always")
+def _step_workspace(scheme, m):
+    if _tag(scheme) is DP54:
+        return lambda scheme, m: new_stepper(m)
+    if _tag(scheme) is DOP853:
+        return lambda scheme, m: Stepper(
+            np.zeros((dop853.DOP_STAGES_DENSE, m)),
+            np.empty(m),
+            np.empty(m),
+            np.zeros((dop853.DOP_DENSE_ROWS, m)),
+        )
+    return None
+
+
+@overload(try_step, inline="always")
+def _try_step(
+    scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+    y_stage, y_new, first_stage, rtol, atol,
+):  # fmt: skip
+    stepper = {DP54: attempt_step, DOP853: dop853.attempt_step}.get(_tag(scheme))
+    if stepper is None:
+        return None
+
+    def impl(
+        scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+        y_stage, y_new, first_stage, rtol, atol,
+    ):  # fmt: skip
+        return stepper(
+            g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+            y_stage, y_new, first_stage, rtol, atol,
+        )  # fmt: skip
+
+    return impl
+
+
+@overload(step_size, inline="always")
+def _step_size(scheme, err, h, facold):
+    control = {DP54: next_step_size, DOP853: dop853.next_step_size}.get(_tag(scheme))
+    if control is None:
+        return None
+    return lambda scheme, err, h, facold: control(err, h, facold)
+
+
+@overload(accept_dense, inline="always")
+def _accept_dense(
+    scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+    y_stage, y_new, rc,
+):  # fmt: skip
+    if _tag(scheme) is DP54:
+
+        def impl(
+            scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y,
+            ks, y_stage, y_new, rc,
+        ):  # fmt: skip
+            fill_dense(y, h, ks, y_new, rc)
+
+        return impl
+    if _tag(scheme) is DOP853:
+
+        def impl(
+            scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y,
+            ks, y_stage, y_new, rc,
+        ):  # fmt: skip
+            dop853.fill_dense(
+                g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+                y_stage, y_new, rc,
+            )  # fmt: skip
+
+        return impl
+    return None

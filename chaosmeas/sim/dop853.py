@@ -1,0 +1,542 @@
+"""The Dormand-Prince 8(5,3) stepper DOP853 and its 7th-order continuous extension.
+
+Hairer, Norsett & Wanner, *Solving ODEs I*, sec. II.5 and the code DOP853 (Dormand &
+Prince 1980, Prince & Dormand 1981; coefficients as in scipy's
+``scipy/integrate/_ivp/dop853_coefficients.py``): twelve stages of an 8th-order method,
+its error estimated by the 5th-order and 3rd-order embedded differences combined as in
+DOP853,
+
+    err = |h| E5^2 / sqrt(m (E5^2 + 0.01 E3^2)),   E_q^2 = sum_i (sum_s e_q,s k_s,i / sc_i)^2,
+
+with sc_i = atol + rtol max(|y_i|, |y_new,i|); the step-size control of DOP853 (err^(1/8),
+safety 0.9, h growing at most 6x and shrinking at most 3x per step, beta = 0); and on an
+accepted step the 7th-order dense output (the last stage f(t + h, y_new), which is also the
+next step's first, and three extra stages), stored in the nested form of Hairer's CONTD8
+
+    y(theta) = r0 + theta (r1 + (1 - theta) (r2 + theta (r3 + (1 - theta) (r4
+               + theta (r5 + (1 - theta) (r6 + theta r7)))))),
+
+the same pattern as the 4th-order form of DP5(4) (:mod:`chaosmeas.sim.integrator`) with
+three more rows, so one :func:`~chaosmeas.sim.integrator.dense_value` evaluates both.
+
+The functions take the arrays one by one, like DP5(4)'s, for the reason given in
+:func:`chaosmeas.sim.integrator.attempt_step`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from chaosmeas.sim.dynamics import phase_field
+
+# stages of the step (the 13th, f(t + h, y_new), is evaluated on acceptance: FSAL) and of
+# the dense output (three more); dense-output rows of the nested form above
+DOP_STAGES = 12
+DOP_FSAL = 12
+DOP_STAGES_DENSE = 16
+DOP_DENSE_ROWS = 8
+
+# nodes c, tableau A (row 12 = the weights b of the 8th-order solution, rows 13-15 the
+# extra stages of the dense output), error weights e5 and e3 (of stages 0..11) and the
+# dense-output weights d (rows r4..r7, of stages 0..15)
+DOP_C = np.array(
+    [
+        0.0,
+        0.05260015195876773,
+        0.0789002279381516,
+        0.1183503419072274,
+        0.2816496580927726,
+        0.3333333333333333,
+        0.25,
+        0.3076923076923077,
+        0.6512820512820513,
+        0.6,
+        0.8571428571428571,
+        1.0,
+        1.0,
+        0.1,
+        0.2,
+        0.7777777777777778,
+    ]
+)
+DOP_A = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [
+            0.05260015195876773,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.0197250569845379,
+            0.0591751709536137,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.02958758547680685,
+            0.0,
+            0.08876275643042054,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.2413651341592667,
+            0.0,
+            -0.8845494793282861,
+            0.924834003261792,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.037037037037037035,
+            0.0,
+            0.0,
+            0.17082860872947386,
+            0.12546768756682242,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.037109375,
+            0.0,
+            0.0,
+            0.17025221101954405,
+            0.06021653898045596,
+            -0.017578125,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.03709200011850479,
+            0.0,
+            0.0,
+            0.17038392571223998,
+            0.10726203044637328,
+            -0.015319437748624402,
+            0.008273789163814023,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.6241109587160757,
+            0.0,
+            0.0,
+            -3.3608926294469414,
+            -0.868219346841726,
+            27.59209969944671,
+            20.154067550477894,
+            -43.48988418106996,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.47766253643826434,
+            0.0,
+            0.0,
+            -2.4881146199716677,
+            -0.590290826836843,
+            21.230051448181193,
+            15.279233632882423,
+            -33.28821096898486,
+            -0.020331201708508627,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            -0.9371424300859873,
+            0.0,
+            0.0,
+            5.186372428844064,
+            1.0914373489967295,
+            -8.149787010746927,
+            -18.52006565999696,
+            22.739487099350505,
+            2.4936055526796523,
+            -3.0467644718982196,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            2.273310147516538,
+            0.0,
+            0.0,
+            -10.53449546673725,
+            -2.0008720582248625,
+            -17.9589318631188,
+            27.94888452941996,
+            -2.8589982771350235,
+            -8.87285693353063,
+            12.360567175794303,
+            0.6433927460157636,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.054293734116568765,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            4.450312892752409,
+            1.8915178993145003,
+            -5.801203960010585,
+            0.3111643669578199,
+            -0.1521609496625161,
+            0.20136540080403034,
+            0.04471061572777259,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.056167502283047954,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.25350021021662483,
+            -0.2462390374708025,
+            -0.12419142326381637,
+            0.15329179827876568,
+            0.00820105229563469,
+            0.007567897660545699,
+            -0.008298,
+            0.0,
+            0.0,
+            0.0,
+        ],
+        [
+            0.03183464816350214,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.028300909672366776,
+            0.053541988307438566,
+            -0.05492374857139099,
+            0.0,
+            0.0,
+            -0.00010834732869724932,
+            0.0003825710908356584,
+            -0.00034046500868740456,
+            0.1413124436746325,
+            0.0,
+            0.0,
+        ],
+        [
+            -0.42889630158379194,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            -4.697621415361164,
+            7.683421196062599,
+            4.06898981839711,
+            0.3567271874552811,
+            0.0,
+            0.0,
+            0.0,
+            -0.0013990241651590145,
+            2.9475147891527724,
+            -9.15095847217987,
+            0.0,
+        ],
+    ]
+)
+DOP_E5 = np.array(
+    [
+        0.01312004499419488,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        -1.2251564463762044,
+        -0.4957589496572502,
+        1.6643771824549864,
+        -0.35032884874997366,
+        0.3341791187130175,
+        0.08192320648511571,
+        -0.022355307863886294,
+    ]
+)
+DOP_E3 = np.array(
+    [
+        -0.18980075407240762,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        4.450312892752409,
+        1.8915178993145003,
+        -5.801203960010585,
+        -0.4226823213237919,
+        -0.1521609496625161,
+        0.20136540080403034,
+        0.02265179219836082,
+    ]
+)
+DOP_D = np.array(
+    [
+        [
+            -8.428938276109013,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.5667149535193777,
+            -3.0689499459498917,
+            2.38466765651207,
+            2.117034582445028,
+            -0.871391583777973,
+            2.2404374302607883,
+            0.6315787787694688,
+            -0.08899033645133331,
+            18.148505520854727,
+            -9.194632392478356,
+            -4.436036387594894,
+        ],
+        [
+            10.427508642579134,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            242.28349177525817,
+            165.20045171727028,
+            -374.5467547226902,
+            -22.113666853125306,
+            7.733432668472264,
+            -30.674084731089398,
+            -9.332130526430229,
+            15.697238121770845,
+            -31.139403219565178,
+            -9.35292435884448,
+            35.81684148639408,
+        ],
+        [
+            19.985053242002433,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            -387.0373087493518,
+            -189.17813819516758,
+            527.8081592054236,
+            -11.57390253995963,
+            6.8812326946963,
+            -1.0006050966910838,
+            0.7777137798053443,
+            -2.778205752353508,
+            -60.19669523126412,
+            84.32040550667716,
+            11.99229113618279,
+        ],
+        [
+            -25.69393346270375,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            -154.18974869023643,
+            -231.5293791760455,
+            357.6391179106141,
+            93.40532418362432,
+            -37.45832313645163,
+            104.0996495089623,
+            29.8402934266605,
+            -43.53345659001114,
+            96.32455395918828,
+            -39.17726167561544,
+            -149.72683625798564,
+        ],
+    ]
+)
+
+DOP_B = DOP_A[DOP_FSAL, :DOP_STAGES].copy()
+
+# step-size control of DOP853: fac1 = 0.333, fac2 = 6.0, safe = 0.9, beta = 0
+FAC_SHRINK = 1.0 / 0.333  # h_new >= h / FAC_SHRINK
+FAC_GROW = 1.0 / 6.0  # h_new <= h / FAC_GROW
+SAFETY = 0.9
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def attempt_step(
+    g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
+    first_stage, rtol, atol,
+):  # fmt: skip
+    """One DOP853 step of size h from (t, y) in the assembled phase (arguments as in
+    :func:`chaosmeas.sim.integrator.attempt_step`; ks has DOP_STAGES_DENSE rows).
+
+    Stages ``first_stage``..11 are evaluated (stage 0 is carried over when FSAL applies),
+    y_new = y + h sum_s b_s k_s. Returns the scaled error norm of DOP853 (module docstring).
+    """
+    m = y.size
+    for st in range(first_stage, DOP_STAGES):
+        for i in range(m):
+            acc = 0.0
+            for prior in range(st):
+                acc += DOP_A[st, prior] * ks[prior, i]
+            y_stage[i] = y[i] + h * acc
+        cos_t = math.cos(eta * (t + DOP_C[st] * h)) if eta != 0.0 else 0.0
+        phase_field(
+            g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_stage, ks, st
+        )
+    err5 = 0.0
+    err3 = 0.0
+    for i in range(m):
+        acc = 0.0
+        e5 = 0.0
+        e3 = 0.0
+        for s in range(DOP_STAGES):
+            acc += DOP_B[s] * ks[s, i]
+            e5 += DOP_E5[s] * ks[s, i]
+            e3 += DOP_E3[s] * ks[s, i]
+        y_new[i] = y[i] + h * acc
+        scale = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+        err5 += (e5 / scale) ** 2
+        err3 += (e3 / scale) ** 2
+    if err5 == 0.0 and err3 == 0.0:
+        return 0.0
+    return abs(h) * err5 / math.sqrt(m * (err5 + 0.01 * err3))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def next_step_size(err, h, facold):
+    """Step-size control of DOP853 (module docstring): the next h after an accepted step
+    (err <= 1) or the retry after a rejected one. ``facold`` is unused (beta = 0)."""
+    fac11 = err**0.125 if err > 0.0 else 0.0
+    if err > 1.0:
+        return h / min(FAC_SHRINK, fac11 / SAFETY)
+    return h / max(FAC_GROW, min(FAC_SHRINK, fac11 / SAFETY))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def fill_dense(
+    g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
+    rc,
+):  # fmt: skip
+    """Dense-output rows rc (CONTD8, module docstring) of the accepted step from y to
+    y_new: evaluates the last stage f(t + h, y_new) into ks[DOP_FSAL] (the next step's
+    first) and the three extra stages 13..15."""
+    m = y.size
+    cos_t = math.cos(eta * (t + h)) if eta != 0.0 else 0.0
+    phase_field(
+        g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_new, ks, DOP_FSAL
+    )
+    for st in range(DOP_FSAL + 1, DOP_STAGES_DENSE):
+        for i in range(m):
+            acc = 0.0
+            for prior in range(st):
+                acc += DOP_A[st, prior] * ks[prior, i]
+            y_stage[i] = y[i] + h * acc
+        cos_t = math.cos(eta * (t + DOP_C[st] * h)) if eta != 0.0 else 0.0
+        phase_field(
+            g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_stage, ks, st
+        )
+    for i in range(m):
+        dy = y_new[i] - y[i]
+        bspl = h * ks[0, i] - dy
+        rc[0, i] = y[i]
+        rc[1, i] = dy
+        rc[2, i] = bspl
+        rc[3, i] = dy - h * ks[DOP_FSAL, i] - bspl
+        for r in range(4):
+            acc = 0.0
+            for s in range(DOP_STAGES_DENSE):
+                acc += DOP_D[r, s] * ks[s, i]
+            rc[4 + r, i] = h * acc
