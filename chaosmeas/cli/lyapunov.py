@@ -1,7 +1,8 @@
 """``chaosmeas lyapunov``: Lyapunov spectrum of a stick-slip scene, a thin shell.
 
     chaosmeas lyapunov SCENE [--periods N] [--transient P] [--blocks B]
-                             [--method saltation|eq19] [--set NAME=VALUE ...] [--json PATH]
+                             [--method saltation|eq19] [--integrator DP54|DOP853]
+                             [--set NAME=VALUE ...] [--json PATH]
 
 ``saltation`` (default): Benettin QR with the variational equations and saltation matrices
 (:mod:`chaosmeas.sim.lyapunov`), any model. ``eq19``: the paper's mapping approach for
@@ -18,7 +19,7 @@ import math
 from pathlib import Path
 
 from chaosmeas.cli.arguments import add_scene_overrides, scene_with_overrides
-from chaosmeas.cli.simulate import TRANSIENT_HELP
+from chaosmeas.cli.simulate import TRANSIENT_HELP, add_integrator_method, with_integrator_method
 from chaosmeas.errors import InputError
 
 DEFAULT_PERIODS = 1000
@@ -55,6 +56,7 @@ def register(subparsers) -> None:
         default="saltation",
         help="saltation (any model) or eq19 (model A, law I, small u0)",
     )
+    add_integrator_method(cmd)
     cmd.add_argument("--json", help="write the result as JSON to this file")
     add_scene_overrides(cmd, "override a scene value (repeatable): eta=2.2, D=0.05")
     cmd.set_defaults(func=run_lyapunov)
@@ -82,7 +84,8 @@ def run_lyapunov(args) -> int:
 
         spectrum = lyapunov_after(
             model, scene.y0, args.transient, args.periods, section=scene.section,
-            options=scene.integrator_options(), n_blocks=args.blocks,
+            options=with_integrator_method(scene.integrator_options(), args),
+            n_blocks=args.blocks,
         )  # fmt: skip
     data = spectrum.to_dict()
     data["scene"] = scene.source or args.scene

@@ -3,9 +3,11 @@
     chaosmeas simulate SCENE [--duration T] [--rate R] [--transient P]
                              [--out run.csv|run.wav] [--plot FILE.png] [--set NAME=VALUE ...]
                              [--preset fast|default|accurate] [--rtol RTOL]
+                             [--integrator DP54|DOP853]
     chaosmeas bifurcation SCENE --param NAME --values A:B:N|v1,v2,... [--transient P]
                              [--points K] --out points.csv [--plot FILE.png] [--analyse]
                              [--set ...] [--preset fast|default|accurate] [--rtol RTOL]
+                             [--integrator DP54|DOP853]
 
 SCENE is a TOML file or the name of a bundled scene (``model_a``, ``model_b``, ...). Times
 are in the models' time tau = omega0 t (dimensionless; tau = t in seconds for the paper's
@@ -139,10 +141,29 @@ def _add_tolerance(parser: argparse.ArgumentParser) -> None:
         type=float,
         help="relative tolerance of the integrator (atol = rtol/100); applied after --preset",
     )
+    add_integrator_method(parser)
+
+
+def add_integrator_method(parser: argparse.ArgumentParser) -> None:
+    """``--integrator``: the Runge-Kutta method, replacing the scene's [integrator] method."""
+    parser.add_argument(
+        "--integrator",
+        metavar="METHOD",
+        help="Runge-Kutta method of the engine: DP54 (Dormand-Prince 5(4), the default) or "
+        "DOP853 (Dormand-Prince 8(5,3)); replaces the scene's [integrator] method",
+    )
+
+
+def with_integrator_method(options, args):
+    """``options`` with the method given by --integrator (a clear error for an unknown one)."""
+    from dataclasses import replace
+
+    method = getattr(args, "integrator", None)
+    return options if method is None else replace(options, method=method)
 
 
 def _options(scene, args):
-    """The scene's integrator options, then --preset, then --rtol."""
+    """The scene's integrator options, then --preset, then --rtol, then --integrator."""
     from dataclasses import replace
 
     options = scene.integrator_options()
@@ -155,7 +176,7 @@ def _options(scene, args):
         if not (math.isfinite(rtol) and 0 < rtol < 1):
             raise InputError(f"--rtol must be a number between 0 and 1, got {rtol}")
         options = replace(options, rtol=rtol, atol=rtol * 1e-2)
-    return options
+    return with_integrator_method(options, args)
 
 
 def _positive(name: str, value: float | None) -> None:

@@ -60,6 +60,20 @@ def nested_to_bernstein(work, q_row, out_row, rows):
         d += 1
         for i in range(d + 1):
             work[out_row, i] += work[q_row, r]
+    # the end coefficients are the values at 0 and 1: take them exactly
+    work[out_row, 0] = work[q_row, 0]
+    work[out_row, rows - 1] = work[q_row, 0] + work[q_row, 1]
+
+
+@njit(cache=True, error_model="numpy")
+def nested(q, rows, theta):
+    """The nested form q0 + theta (q1 + (1 - theta) (q2 + ...)) at theta (as
+    :func:`chaosmeas.sim.integrator.dense_value`, for one row of coefficients)."""
+    t1 = 1.0 - theta
+    acc = q[rows - 1]
+    for r in range(rows - 2, -1, -1):
+        acc = q[r] + (theta if r % 2 == 0 else t1) * acc
+    return acc
 
 
 @njit(cache=True, error_model="numpy")
@@ -156,16 +170,14 @@ def critical_points(work, n, tol):
 
 
 @njit(cache=True, error_model="numpy")
-def _poly_root(a, degree, lo, hi, g_lo, g_hi, tol):
-    """Crossing of the polynomial a in [lo, hi] (a(lo) = g_lo > 0 >= g_hi = a(hi))."""
+def _poly_root(q, rows, lo, hi, g_lo, g_hi, tol):
+    """Crossing of the nested form q in [lo, hi] (q(lo) = g_lo > 0 >= g_hi = q(hi))."""
     side = 0
     for it in range(200):
         if hi - lo <= tol:
             break
         c = illinois_trial(lo, hi, g_lo, g_hi, it)
-        lo, hi, g_lo, g_hi, side = illinois_update(
-            lo, hi, g_lo, g_hi, side, c, horner(a, degree, c)
-        )
+        lo, hi, g_lo, g_hi, side = illinois_update(lo, hi, g_lo, g_hi, side, c, nested(q, rows, c))
     return hi
 
 
@@ -179,8 +191,10 @@ def poly_slip_event(work, rows, lowest, armed, touch_tol, event_tol_theta):
     q = work[rows]
     a = work[0]
     nested_to_monomial(q, rows, a)
-    p0 = a[0]
-    p1 = horner(a, n, 1.0)
+    # the values are taken from the nested form (exact at the ends, as the quartic's):
+    # the power form serves the critical points only
+    p0 = q[0]
+    p1 = q[0] + q[1]
     above = armed or p0 > touch_tol
     if lowest > 0.0 and not above:
         return 2.0, p1 > touch_tol
@@ -192,9 +206,9 @@ def poly_slip_event(work, rows, lowest, armed, touch_tol, event_tol_theta):
         hi = crit[i] if i < count else 1.0
         if hi <= lo:
             continue
-        g_hi = horner(a, n, hi) if i < count else p1
+        g_hi = nested(q, rows, hi) if i < count else p1
         if g_lo > 0.0 and g_hi <= 0.0:
-            return _poly_root(a, n, lo, hi, g_lo, g_hi, event_tol_theta), above
+            return _poly_root(q, rows, lo, hi, g_lo, g_hi, event_tol_theta), above
         is_minimum = i < count and g_hi < g_lo
         if is_minimum and above and 0.0 < g_hi <= touch_tol:
             return hi, above

@@ -449,7 +449,7 @@ DOP_D = np.array(
 DOP_B = DOP_A[DOP_FSAL, :DOP_STAGES].copy()
 
 # step-size control of DOP853: fac1 = 0.333, fac2 = 6.0, safe = 0.9, beta = 0
-FAC_SHRINK = 1.0 / 0.333  # h_new >= h / FAC_SHRINK
+FAC_SHRINK = 1.0 / 0.333  # h_new >= h / FAC_SHRINK after an accepted step
 FAC_GROW = 1.0 / 6.0  # h_new <= h / FAC_GROW
 SAFETY = 0.9
 
@@ -496,13 +496,15 @@ def attempt_step(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def next_step_size(err, h, facold):
+def next_step_size(err, h, rejected):
     """Step-size control of DOP853 (module docstring): the next h after an accepted step
-    (err <= 1) or the retry after a rejected one. ``facold`` is unused (beta = 0)."""
+    (err <= 1) or the retry after a rejected one; as in DOP853, a step accepted right after
+    a rejection (``rejected``) does not let h grow."""
     fac11 = err**0.125 if err > 0.0 else 0.0
     if err > 1.0:
         return h / min(FAC_SHRINK, fac11 / SAFETY)
-    return h / max(FAC_GROW, min(FAC_SHRINK, fac11 / SAFETY))
+    h_new = h / max(FAC_GROW, min(FAC_SHRINK, fac11 / SAFETY))
+    return min(h_new, h) if rejected else h_new
 
 
 @njit(cache=True, error_model="numpy", inline="always")

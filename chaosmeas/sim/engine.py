@@ -321,6 +321,7 @@ def integrate(mdl, tol, run, rec, log, stop, method):
     touch_tol = atol + rtol * abs(w_belt)
     steps_this_call = 0
     need_k1 = True
+    rejected = False  # the last step attempt was rejected (DOP853 does not grow h then)
     t_record = next_record_time(rec, counters)
     while True:
         t = clock[CLOCK_T]
@@ -378,12 +379,15 @@ def integrate(mdl, tol, run, rec, log, stop, method):
                 return ERR_NONFINITE
             clock[CLOCK_H] = 0.1 * h
             counters[C_REJECTED] += 1
+            rejected = True
             continue
-        h_next = step_size(method, err, h, clock[CLOCK_FACOLD])
+        h_next = step_size(method, err, h, clock[CLOCK_FACOLD], rejected)
         if err > 1.0:
             clock[CLOCK_H] = h_next
             counters[C_REJECTED] += 1
+            rejected = True
             continue
+        rejected = False
         # stiffness guard: steps collapsed against the motion's time scale, in a row
         if h < tol.stiff_h:
             counters[C_SMALL_STEPS] += 1
@@ -757,11 +761,25 @@ def simulate(
     return _trajectory(model, run, rec, log, initial_modes, transient, status)
 
 
-# numba's cache stamp covers the defining file only; the kernels compile in these modules
-refresh_if_sources_changed(
-    integrate, sys.modules[__name__], dynamics, events, integrator, dop853, bernstein, observe,
+# numba's cache stamp covers the defining file only; the kernels compile in these modules.
+# Every compiled function of them is guarded, not the kernel alone: a callee loaded from
+# its own cache (observe.record_interval, events' dense-output searches) keeps the
+# dense_value it was compiled with when integrator.py changes (this gave DOP853 samples
+# of the 5-row interpolant, errors 1e-8, until the callees' caches were dropped)
+_ENGINE_MODULES = (
+    sys.modules[__name__],
+    dynamics,
+    events,
+    integrator,
+    dop853,
+    bernstein,
+    observe,
     friction,
-)  # fmt: skip
+)
+for _module in _ENGINE_MODULES:
+    for _value in list(vars(_module).values()):
+        if getattr(_value, "__module__", None) == _module.__name__ and hasattr(_value, "_cache"):
+            refresh_if_sources_changed(_value, *_ENGINE_MODULES)
 refresh_if_sources_changed(decide_initial_modes, dynamics, friction)
 
 __all__ = [

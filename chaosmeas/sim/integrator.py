@@ -320,8 +320,9 @@ def try_step(
     raise NotImplementedError("compiled code only")
 
 
-def step_size(scheme, err, h, facold):
-    """The next step size of ``scheme``'s control (compiled dispatch)."""
+def step_size(scheme, err, h, facold, rejected):
+    """The next step size of ``scheme``'s control; ``rejected``: the attempt before this
+    one was rejected (compiled dispatch)."""
     raise NotImplementedError("compiled code only")
 
 
@@ -370,11 +371,12 @@ def _try_step(
 
 
 @overload(step_size, inline="always")
-def _step_size(scheme, err, h, facold):
-    control = {DP54: next_step_size, DOP853: dop853.next_step_size}.get(_tag(scheme))
-    if control is None:
-        return None
-    return lambda scheme, err, h, facold: control(err, h, facold)
+def _step_size(scheme, err, h, facold, rejected):
+    if _tag(scheme) is DP54:
+        return lambda scheme, err, h, facold, rejected: next_step_size(err, h, facold)
+    if _tag(scheme) is DOP853:
+        return lambda scheme, err, h, facold, rejected: dop853.next_step_size(err, h, rejected)
+    return None
 
 
 @overload(accept_dense, inline="always")

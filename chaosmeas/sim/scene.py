@@ -14,7 +14,8 @@ what else to simulate. The format, table by table (``*`` = required)::
     [excitation]                 # model A only: u0, eta (absent: autonomous, no phase variable)
     [damping]                    # violin, A only: ratio (viscous damping ratio; B has D)
     [initial]                    # * x1, x2 (and x3, x4 for model B); q1, q1_dot, ... (modal)
-    [integrator]                 # rtol, atol, event_tol, h_max, max_events_per_time, max_steps
+    [integrator]                 # rtol, atol, event_tol, h_max, max_events_per_time, max_steps,
+                                 #   method = "DP54" (default) | "DOP853"
     [simulation]                 # duration, sample_rate, transient, section_phase | section_mass
     [measurement]                # quantity = a state ("x1") or an observable of the model:
                                  #   beam_C: "deflection" at x_m (m from the clamp)
@@ -94,6 +95,14 @@ _INTEGRATOR = {
     ),
     "stiff_steps": Key(
         "stiffness guard: collapsed steps in a row", int, False, lambda v: v > 0, "> 0"
+    ),
+    # chaosmeas.sim.integrator.METHODS (named here: loading a scene compiles nothing)
+    "method": Key(
+        "Runge-Kutta method",
+        str,
+        False,
+        lambda v: v in ("DP54", "DOP853"),
+        '"DP54" (Dormand-Prince 5(4)) or "DOP853" (Dormand-Prince 8(5,3))',
     ),
 }
 
@@ -190,7 +199,7 @@ class Scene:
     title: str | None
     tables: Mapping[str, Mapping[str, Any]]
     initial: tuple[float, ...]
-    integrator: Mapping[str, float]
+    integrator: Mapping[str, float | str]
     simulation: SimulationSettings
     measurement: MeasurementChain | None
     source: str | None
@@ -464,6 +473,11 @@ def _number(where: str, label: str, value: Any, spec: Key) -> Any:
     if spec.kind is str:
         if not isinstance(value, str):
             raise SceneError(f"{where}: {label} must be a string, got {value!r}")
+        if spec.check is not None and not spec.check(value):
+            raise SceneError(
+                f"{where}: {label} = {value!r} is unknown: the {spec.meaning} must be "
+                f"{spec.requirement}; fix it in the scene"
+            )
         return value
     # bool is an int in Python but never a number in a scene
     if isinstance(value, bool) or not isinstance(value, int | float):

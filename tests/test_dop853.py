@@ -1,0 +1,221 @@
+"""DOP853 in the engine (chaosmeas.sim.dop853, chaosmeas.sim.bernstein): order, agreement
+with DP5(4) and with scipy's DOP853, slip events on the degree-7 interpolant, the method
+key of the scene and the CLI."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+from chaosmeas.cli import main
+from chaosmeas.errors import InputError, SceneError
+from chaosmeas.sim.bernstein import (
+    first_slip_event_poly,
+    nested_to_bernstein,
+    nested_to_monomial,
+    poly_scratch,
+)
+from chaosmeas.sim.dynamics import forces, kernel_model, stuck_mask
+from chaosmeas.sim.engine import IntegratorOptions, simulate
+from chaosmeas.sim.integrator import METHODS, dense_value
+from chaosmeas.sim.models.friction import PAPER_LAW_II
+from chaosmeas.sim.models.paper import model_a
+from chaosmeas.sim.scene import bundled_scenes, load_scene, loads_scene
+
+TIGHT = dict(rtol=1e-12, atol=1e-14, event_tol=1e-13)
+
+
+def _nested(q, theta):
+    """The nested dense-output form of any number of rows, in numpy."""
+    acc = np.full_like(theta, q[-1])
+    for r in range(len(q) - 2, -1, -1):
+        acc = q[r] + (theta if r % 2 == 0 else 1.0 - theta) * acc
+    return acc
+
+
+coefficient = st.floats(-10.0, 10.0, allow_nan=False)
+nested8 = st.lists(coefficient, min_size=8, max_size=8)
+
+
+@settings(max_examples=60, deadline=None)
+@given(nested8)
+def test_bernstein_and_power_forms_equal_the_nested_form(q):
+    work = poly_scratch(8)
+    work[8, :] = q
+    nested_to_bernstein(work, 8, 9, 8)
+    bern = work[9].copy()
+    power = np.zeros(8)
+    nested_to_monomial(np.array(q), 8, power)
+    theta = np.linspace(0.0, 1.0, 101)
+    values = _nested(q, theta)
+    scale = 1.0 + np.abs(q).sum()
+    assert np.allclose(np.polyval(power[::-1], theta), values, atol=1e-12 * scale)
+    binom = [math.comb(7, i) for i in range(8)]
+    bernstein = sum(bern[i] * binom[i] * theta**i * (1 - theta) ** (7 - i) for i in range(8))
+    assert np.allclose(bernstein, values, atol=1e-12 * scale)
+    # the convex hull bound
+    assert bern.min() <= values.min() + 1e-12 * scale
+
+
+@settings(max_examples=150, deadline=None)
+@given(nested8)
+def test_degree_seven_first_crossing_agrees_with_brute_force(q):
+    """The event on a degree-7 event function is the first grid sign change > 0 -> <= 0
+    (to the grid spacing), none where the grid has none (also two crossings in a step)."""
+    # one slipping contact (mode +1, G = 1, belt speed 0): the event function is q itself
+    rc = np.zeros((8, 2))
+    rc[:, 1] = q
+    g = np.ones((1, 1))
+    armed_next = np.zeros(1, dtype=np.int64)
+    theta, contact = first_slip_event_poly(
+        g, 0.0, rc, np.array([1]), np.array([1]), armed_next, 0.0, 1e-13, poly_scratch(8)
+    )
+    grid = np.linspace(0.0, 1.0, 200_001)
+    values = _nested(q, grid)
+    hits = np.flatnonzero((values[:-1] > 0.0) & (values[1:] <= 0.0))
+    if hits.size == 0:
+        # no grid crossing: at most a dip between grid points, or none
+        assert contact == -1 or _nested(q, np.array([theta]))[0] <= 1e-9 * np.abs(q).sum()
+        return
+    assert contact == 0
+    assert theta <= grid[hits[0] + 1] + 1e-9
+    assert _nested(q, np.array([theta]))[0] <= 1e-9 * max(1.0, np.abs(values).max())
+
+
+def test_a_grazing_touch_of_degree_seven_is_found_at_its_minimum():
+    # (theta - 0.3)^2 (1 + theta^5) + 1e-9, above tol 1e-8 at the start: a touch at 0.3
+    theta = np.linspace(0, 1, 8)
+    target = (theta - 0.3) ** 2 * (1 + theta**5) + 1e-9
+    # the nested form interpolating a degree-7 polynomial: solve for the rows
+    vandermonde = np.array([_nested(np.eye(8)[r], theta) for r in range(8)]).T
+    q = np.linalg.solve(vandermonde, target)
+    rc = np.zeros((8, 2))
+    rc[:, 1] = q
+    armed_next = np.zeros(1, dtype=np.int64)
+    t_event, contact = first_slip_event_poly(
+        np.ones((1, 1)), 0.0, rc, np.array([1]), np.array([0]), armed_next, 1e-8, 1e-13,
+        poly_scratch(8),
+    )  # fmt: skip
+    assert contact == 0
+    assert t_event == pytest.approx(0.3, abs=1e-6)
+
+
+def test_dense_value_evaluates_both_nested_forms():
+    rng = np.random.default_rng(1)
+    for rows in (5, 8):
+        rc = rng.normal(size=(rows, 3))
+        out = np.empty(3)
+        dense_value(rc, 0.37, out)
+        assert np.allclose(out, [_nested(rc[:, i], np.array([0.37]))[0] for i in range(3)])
+
+
+def _fast_belt_model_a():
+    """Model A (law II, forced) under a belt so fast that the mass never reaches it from
+    rest: one smooth slip phase (the order shows)."""
+    return model_a(5.0, 10.0, 1.0, PAPER_LAW_II, u0=0.5, eta=2.1625)
+
+
+def test_order_of_dop853_is_eight_on_a_smooth_phase():
+    """Fixed steps (rtol so loose that h = h_max always): the error at t = 12 falls like
+    h^8, against a run with h = 0.01."""
+    model = _fast_belt_model_a()
+
+    def final(h):
+        options = IntegratorOptions(rtol=0.5, atol=0.5, h_max=h, method="DOP853")
+        run = simulate(model, [0.0, 0.0], 12.0, options=options, log_events=False)
+        assert run.n_events == 0 and run.n_rejected == 0
+        return run.final_y
+
+    reference = final(0.01)
+    # steps where the error (1e-10 .. 1e-12) stands well above round-off
+    steps = np.array([0.36, 0.27, 0.2])
+    errors = np.array([np.abs(final(h) - reference).max() for h in steps])
+    slopes = np.log(errors[:-1] / errors[1:]) / np.log(steps[:-1] / steps[1:])
+    assert np.all(slopes > 7.0) and np.all(slopes < 9.5), (errors, slopes)
+
+
+def test_dop853_agrees_with_scipy_dop853_on_a_smooth_phase():
+    """Model A (law II, forced) slipping below a fast belt: the engine's samples against
+    solve_ivp's DOP853 on the engine's own vector field."""
+    model = _fast_belt_model_a()
+    mdl = kernel_model(model)
+    modes = np.array([-1])
+    f, z, lam = np.empty(1), np.empty(1), np.empty(1)
+
+    def rhs(t, y):
+        forces(mdl, t, np.asarray(y), modes, stuck_mask(modes), f, z, lam)
+        return [y[1], f[0]]
+
+    y0 = [0.0, 0.0]
+    run = simulate(
+        model, y0, 20.0, options=IntegratorOptions(**TIGHT, method="DOP853"), sample_rate=2.0
+    )
+    assert run.n_events == 0
+    ref = solve_ivp(rhs, (0.0, 20.0), y0, method="DOP853", rtol=1e-13, atol=1e-15, t_eval=run.t)
+    assert np.abs(ref.y.T - run.y).max() < 1e-9
+
+
+@pytest.mark.parametrize("eta", [2.1625, 1.6])
+def test_dop853_and_dp54_agree_on_events_and_states_at_tight_tolerance(eta):
+    model = model_a(1.0, 10.0, 1.0, PAPER_LAW_II, u0=0.5, eta=eta)
+    runs = [
+        simulate(model, [0.0, 1.0], 60.0, options=IntegratorOptions(**TIGHT, method=method),
+                 sample_rate=4.0)
+        for method in ("DP54", "DOP853")
+    ]  # fmt: skip
+    dp, dop = runs
+    assert len(dp.events) == len(dop.events) > 10
+    assert np.array_equal(dp.events.contact, dop.events.contact)
+    assert np.array_equal(dp.events.mode_to, dop.events.mode_to)
+    assert np.abs(dp.events.t - dop.events.t).max() < 1e-9
+    assert np.abs(dp.y - dop.y).max() < 1e-8
+    # DOP853 needs far fewer steps for it
+    assert dop.n_steps < dp.n_steps / 2
+
+
+@pytest.mark.parametrize("name", bundled_scenes())
+def test_bundled_scenes_give_the_same_events_and_sections_with_both_methods(name):
+    scene = load_scene(name)
+    model = scene.build_model()
+    arguments = scene.section.engine_arguments(model)
+    runs = []
+    for method in ("DP54", "DOP853"):
+        options = IntegratorOptions(**{**scene.integrator, "method": method})
+        runs.append(simulate(model, scene.y0, 30.0, options=options, **arguments))
+    dp, dop = runs
+    assert np.array_equal(dp.events.contact, dop.events.contact)
+    assert np.array_equal(dp.events.mode_to, dop.events.mode_to)
+    assert dp.section_t.size == dop.section_t.size
+    if dp.events.t.size:
+        assert np.abs(dp.events.t - dop.events.t).max() < 1e-6
+    assert np.abs(dp.final_y - dop.final_y).max() < 1e-6 * max(1.0, np.abs(dp.final_y).max())
+
+
+def test_an_unknown_method_is_a_clear_error_listing_the_choices():
+    with pytest.raises(InputError, match=r"DP54.*DOP853"):
+        IntegratorOptions(method="RK4")
+    assert set(METHODS) == {"DP54", "DOP853"}
+
+
+def test_the_scene_key_selects_the_method_and_refuses_unknown_ones():
+    text = (
+        __import__("importlib.resources").resources.files("chaosmeas") / "scenes" / "model_a.toml"
+    ).read_text()
+    scene = loads_scene(text + '\n[integrator]\nmethod = "DOP853"\n')
+    assert scene.integrator_options().method == "DOP853"
+    with pytest.raises(SceneError, match="DP54"):
+        loads_scene(text + '\n[integrator]\nmethod = "RK45"\n')
+
+
+def test_cli_integrator_option(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    assert main(["simulate", "model_a", "--duration", "20", "--integrator", "DOP853",
+                 "--out", str(out)]) == 0  # fmt: skip
+    assert out.exists()
+    capsys.readouterr()
+    assert main(["simulate", "model_a", "--duration", "20", "--integrator", "RK4",
+                 "--out", str(out)]) == 2  # fmt: skip
+    assert "DOP853" in capsys.readouterr().err
