@@ -2,9 +2,11 @@
 
 Prints and writes benchmarks/results/bench_sim.txt:
 1. model A (eta = 2.1625, paper defaults, rtol 1e-10): forcing periods per second with our
-   engine and with scipy.integrate.solve_ivp (DOP853, events, mode switching in Python),
-   same tolerance, fewer periods, best CPU time of 5 alternating runs; the ratio (target
-   >= 200x);
+   engine, DP5(4) and DOP853 (IntegratorOptions.method), and with scipy.integrate.solve_ivp
+   (DOP853, events, mode switching in Python), same tolerance, fewer periods, best CPU time
+   of 5 alternating runs; the ratios (targets >= 200x for DP5(4), >= 500x for DOP853, issue
+   16), with the error each method achieves against a reference run (rtol 1e-13) on the
+   stroboscopic points of the first 200 periods;
 2. a 400-value eta sweep, 300 transient + 200 recorded periods, 2 threads vs 2 processes
    (target < 15 s after compilation); compile time reported separately.
 The machine is shared: the load average is printed with the numbers. The chaosmeas tree
@@ -22,6 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +40,7 @@ from chaosmeas.sim.sweep import bifurcation
 ETA = 2.1625
 RTOL = 1e-10
 ATOL = 1e-12
+REFERENCE = IntegratorOptions(rtol=1e-13, atol=1e-15, event_tol=1e-14)
 REPEATS = 5
 
 
@@ -198,12 +202,23 @@ def main() -> int:
     # the two engines are timed in alternation, REPEATS times each, and the best CPU time
     # of each is compared (all runs are listed)
     n_ours, n_scipy = 20_000, 100
-    ours_cpu, ours_wall, theirs_cpu, theirs_wall = [], [], [], []
+    methods = {"DP54": options, "DOP853": replace(options, method="DOP853")}
+    for method_options in methods.values():  # compile (or load) each method's kernel first
+        simulate(model, [0.0, 1.0], 5 * period, options=method_options, section_phase=0.0)
+    method_cpu = {name: [] for name in methods}
+    method_runs = {}
+    ours_cpu, ours_wall, theirs_cpu, theirs_wall = method_cpu["DP54"], [], [], []
     for _ in range(REPEATS):
-        wall, cpu = time.perf_counter(), time.process_time()
-        run = simulate(model, [0.0, 1.0], n_ours * period, options=options, log_events=False)
-        ours_wall.append(time.perf_counter() - wall)
-        ours_cpu.append(time.process_time() - cpu)
+        for name, method_options in methods.items():
+            wall, cpu = time.perf_counter(), time.process_time()
+            run = simulate(
+                model, [0.0, 1.0], n_ours * period, options=method_options, log_events=False
+            )
+            if name == "DP54":
+                ours_wall.append(time.perf_counter() - wall)
+            method_cpu[name].append(time.process_time() - cpu)
+            method_runs[name] = run
+        run = method_runs["DP54"]
         wall, cpu = time.perf_counter(), time.process_time()
         scipy_model_a(n_scipy)
         theirs_wall.append(time.perf_counter() - wall)
@@ -223,6 +238,25 @@ def main() -> int:
     )
     say(f"         cpu per run: {' '.join(f'{c:.2f}' for c in theirs_cpu)} s")
     say(f"ratio  : {ours / theirs:,.0f}x  (target >= 200x)")
+    # the same run with each method: speed, steps and the error it achieves
+    reference = simulate(
+        model, [0.0, 1.0], 200 * period, options=REFERENCE, section_phase=0.0
+    ).section_y
+    for name, method_options in methods.items():
+        points = simulate(
+            model, [0.0, 1.0], 200 * period, options=method_options, section_phase=0.0
+        ).section_y
+        error = np.abs(points - reference).max()
+        best = min(method_cpu[name])
+        steps = method_runs[name].n_steps / n_ours
+        rejected = method_runs[name].n_rejected / n_ours
+        say(
+            f"method : {name:6s} cpu {best:.3f} s -> {n_ours / best:,.0f} periods/s = "
+            f"{n_ours / best / theirs:,.0f}x solve_ivp  steps/period {steps:.1f} (rejected "
+            f"{rejected:.1f})  error vs rtol 1e-13 reference (200 periods, section) {error:.1e}"
+        )
+        say(f"         cpu per run: {' '.join(f'{c:.3f}' for c in method_cpu[name])} s")
+    say("target : DOP853 >= 500x solve_ivp (issue 16)")
     if args.compare:
         where, cpu = other_tree_cpu(args.compare, n_ours)
         say(

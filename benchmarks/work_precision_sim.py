@@ -185,10 +185,14 @@ def row(case: Case, method: str, setting: str, seconds, repeats: int, points, ev
     return out
 
 
-def engine_runs(case: Case, rtols) -> list[dict]:
+# the engine's two Runge-Kutta methods (IntegratorOptions.method), by their labels
+ENGINE_METHODS = {"DP54": "engine DP5 (events)", "DOP853": "engine DOP853 (events)"}
+
+
+def engine_runs(case: Case, rtols, method: str = "DP54") -> list[dict]:
     rows = []
     for rtol in rtols:
-        options = IntegratorOptions(rtol=rtol, atol=rtol * 1e-2)
+        options = IntegratorOptions(rtol=rtol, atol=rtol * 1e-2, method=method)
 
         section = {} if case.eta == CHAOTIC else {"section_phase": 0.0}
 
@@ -200,16 +204,20 @@ def engine_runs(case: Case, rtols) -> list[dict]:
         if case.eta == CHAOTIC:
             # the event section includes the breakaway at t0 itself only if it recurs
             points = result.section_y
+        # DP5(4): 6 new stages per attempt (FSAL); DOP853: 11 per attempt, 4 more (the
+        # last stage and the dense output's 3) per accepted step
+        accepted = result.n_steps - result.n_rejected
+        n_rhs = 6 * result.n_steps if method == "DP54" else 11 * result.n_steps + 4 * accepted
         rows.append(
             row(
                 case,
-                "engine DP5 (events)",
+                ENGINE_METHODS[method],
                 f"rtol={rtol:.0e}",
                 seconds,
                 used,
                 points,
                 result.events.t,
-                n_rhs=6 * result.n_steps,
+                n_rhs=n_rhs,
             )
         )
     return rows
@@ -351,6 +359,7 @@ def write_csv(path: Path, rows: list[dict]) -> None:
 
 
 _STYLE = {
+    "engine DOP853": ("C9", "*", "-"),
     "engine": ("C0", "o", "-"),
     "RK4": ("C1", "s", "-"),
     "scipy DOP853": ("C2", "^", "-"),
@@ -498,17 +507,23 @@ def main(argv=None) -> int:
 
     # warm the compiled kernels (engine and RK4) outside the timings
     warm = cases[LOCKED_ETAS[0]]
-    simulate(warm.model, warm.y0, warm.t0 + 1.0, t0=warm.t0, section_phase=0.0)
+    for method in ENGINE_METHODS:
+        simulate(
+            warm.model, warm.y0, warm.t0 + 1.0, t0=warm.t0, section_phase=0.0,
+            options=IntegratorOptions(method=method),
+        )  # fmt: skip
     ref_solvers.rk4_event_bisection(warm.model, warm.t0, warm.y0, warm.t0 + 1.0, 0.01)
 
     rows: list[dict] = []
     for eta, case in cases.items():
-        rows += engine_runs(case, rtols)
+        for method in ENGINE_METHODS:
+            rows += engine_runs(case, rtols, method)
         rows += rk4_runs(case, steps)
         methods = event_methods if eta in LOCKED_ETAS else event_methods[:1]
         rows += scipy_event_runs(case, methods, event_rtols, budget=4 * args.budget)
         print(f"eta={eta}: {len(rows)} runs so far, {time.perf_counter() - started:.0f} s")
-    rows += engine_runs(chaotic, rtols)
+    for method in ENGINE_METHODS:
+        rows += engine_runs(chaotic, rtols, method)
     smooth_case = cases[LOCKED_ETAS[0]]
     rows += smoothed_runs(smooth_case, smooth_solvers, epsilons, smooth_rtols, args.budget)
     rows += smoothed_runs(
