@@ -19,6 +19,7 @@ never run from a stale compiled copy.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import sys
 from pathlib import Path
@@ -46,9 +47,21 @@ def needs_compilation(kernel) -> bool:
 
 
 def _fingerprint(modules: tuple[ModuleType, ...]) -> str:
-    digest = hashlib.sha256()
+    stamps = []
     for module in modules:
-        digest.update(Path(module.__file__).read_bytes())
+        path = Path(module.__file__)
+        stat = path.stat()
+        stamps.append((str(path), stat.st_mtime_ns, stat.st_size))
+    return _digest(tuple(stamps))
+
+
+@functools.lru_cache(maxsize=16)
+def _digest(stamps: tuple[tuple[str, int, int], ...]) -> str:
+    # cached per (path, mtime, size): the engine guards every compiled function of its
+    # modules with the same fingerprint, read once per process
+    digest = hashlib.sha256()
+    for path, _mtime, _size in stamps:
+        digest.update(Path(path).read_bytes())
     return digest.hexdigest()
 
 
