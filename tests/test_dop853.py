@@ -219,3 +219,33 @@ def test_cli_integrator_option(tmp_path, capsys):
     assert main(["simulate", "model_a", "--duration", "20", "--integrator", "RK4",
                  "--out", str(out)]) == 2  # fmt: skip
     assert "DOP853" in capsys.readouterr().err
+
+
+def test_every_compiled_function_of_the_engine_is_guarded_against_stale_callers():
+    """numba stamps a cache with its own file only: a callee such as
+    observe.record_interval, cached with an older integrator.dense_value, would run the
+    5-row interpolant on DOP853's 8 rows (sample errors of 1e-8 were measured so). Every
+    compiled function of the engine's modules carries the sources fingerprint."""
+    from pathlib import Path
+
+    from chaosmeas.sim import bernstein, dop853, dynamics, engine, events, integrator, observe
+    from chaosmeas.sim.models import friction
+
+    guarded = 0
+    for module in (engine, dynamics, events, integrator, dop853, bernstein, observe, friction):
+        for value in vars(module).values():
+            cache_file = getattr(getattr(value, "_cache", None), "_cache_file", None)
+            if getattr(value, "__module__", None) != module.__name__ or cache_file is None:
+                continue
+            assert Path(str(cache_file._index_path) + ".sources").exists(), value
+            guarded += 1
+    if guarded == 0:
+        pytest.skip("numba keeps no on-disk cache here")
+    assert guarded > 30
+
+
+def test_lyapunov_takes_the_integrator_option(capsys):
+    argv = ["lyapunov", "model_a", "--periods", "20", "--transient", "5", "--blocks", "2"]
+    assert main([*argv, "--integrator", "DOP853"]) == 0
+    assert "lambda" in capsys.readouterr().out.lower()
+    assert main([*argv, "--integrator", "RK4"]) == 2
