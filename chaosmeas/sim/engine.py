@@ -42,7 +42,8 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError, SimulationError
-from chaosmeas.sim import dynamics, events, integrator, observe
+from chaosmeas.sim import bernstein, dop853, dynamics, events, integrator, observe
+from chaosmeas.sim.bernstein import poly_scratch, slip_events
 from chaosmeas.sim.compiled import announce_compilation, refresh_if_sources_changed
 from chaosmeas.sim.dynamics import (
     KernelModel,
@@ -59,7 +60,6 @@ from chaosmeas.sim.dynamics import (
     update_phase,
 )
 from chaosmeas.sim.events import (
-    first_slip_event,
     first_stuck_release,
     new_scratch,
     stuck_breakaway,
@@ -67,13 +67,14 @@ from chaosmeas.sim.events import (
 from chaosmeas.sim.integrator import (
     IntegratorOptions,
     Tolerances,
-    attempt_step,
+    accept_dense,
     dense_value,
-    fill_dense,
     kernel_tolerances,
     linear_dense,
-    new_stepper,
-    next_step_size,
+    scheme,
+    step_size,
+    step_workspace,
+    try_step,
 )
 from chaosmeas.sim.models import friction
 from chaosmeas.sim.models.paper import StickSlipModel
@@ -273,12 +274,15 @@ def _stuck_phase(mdl, tol, run, rec, log, t_end, mask, rc, work):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def integrate(mdl, tol, run, rec, log, stop):
+def integrate(mdl, tol, run, rec, log, stop, method):
     """Advance ``run`` (t, y, modes) towards stop.t_end; resumable after any return.
 
     mdl: :class:`~chaosmeas.sim.dynamics.KernelModel`, tol:
     :class:`~chaosmeas.sim.integrator.Tolerances`, run: :class:`RunState`, rec and log:
-    the observers' buffers, stop: :class:`Stop`. Returns a kernel code (DONE, ...).
+    the observers' buffers, stop: :class:`Stop`, method: the Runge-Kutta method's tag
+    (:func:`chaosmeas.sim.integrator.scheme`; its type picks the stepper, the dense output
+    and the slip-event search at compile time, one compiled kernel per method). Returns a
+    kernel code (DONE, ...).
 
     Every array the step loop touches is taken out of its named tuple here, once, and
     the per-step helpers get those arrays (or scalars), never a named tuple: numba
@@ -297,8 +301,10 @@ def integrate(mdl, tol, run, rec, log, stop):
     k = modes.size
     m = y.size
     n = m // 2
-    stepper = new_stepper(m)
+    stepper = step_workspace(method, m)
     ks, y_stage, y_new, rc = stepper.ks, stepper.y_stage, stepper.y_new, stepper.dense
+    fsal = method.fsal
+    poly = poly_scratch(rc.shape[0])
     phase = new_phase(n, k)
     lin, drive, const, slip_dir = phase.lin, phase.drive, phase.const, phase.slip_dir
     phase_modes = phase.modes
@@ -314,6 +320,7 @@ def integrate(mdl, tol, run, rec, log, stop):
     touch_tol = atol + rtol * abs(w_belt)
     steps_this_call = 0
     need_k1 = True
+    rejected = False  # the last step attempt was rejected (DOP853 does not grow h then)
     t_record = next_record_time(rec, counters)
     while True:
         t = clock[CLOCK_T]
@@ -359,8 +366,8 @@ def integrate(mdl, tol, run, rec, log, stop):
             return ERR_UNDERFLOW
         if phase_stale(phase_modes, modes):
             update_phase(mdl, phase, modes, mask)
-        err = attempt_step(
-            g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+        err = try_step(
+            method, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
             y_stage, y_new, 0 if need_k1 else 1, rtol, atol,
         )  # fmt: skip
         need_k1 = False
@@ -371,12 +378,15 @@ def integrate(mdl, tol, run, rec, log, stop):
                 return ERR_NONFINITE
             clock[CLOCK_H] = 0.1 * h
             counters[C_REJECTED] += 1
+            rejected = True
             continue
-        h_next = next_step_size(err, h, clock[CLOCK_FACOLD])
+        h_next = step_size(method, err, h, clock[CLOCK_FACOLD], rejected)
         if err > 1.0:
             clock[CLOCK_H] = h_next
             counters[C_REJECTED] += 1
+            rejected = True
             continue
+        rejected = False
         # stiffness guard: steps collapsed against the motion's time scale, in a row
         if h < tol.stiff_h:
             counters[C_SMALL_STEPS] += 1
@@ -384,12 +394,15 @@ def integrate(mdl, tol, run, rec, log, stop):
                 return ERR_STIFF
         else:
             counters[C_SMALL_STEPS] = 0
-        fill_dense(y, h, ks, y_new, rc)
+        accept_dense(
+            method, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+            y_stage, y_new, rc,
+        )  # fmt: skip
 
         # ---- events: slip contacts exactly on their polynomial, stuck ones on a bound
         # of their reaction along the dense output (both up to the first slip event)
-        theta_event, contact = first_slip_event(
-            g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
+        theta_event, contact = slip_events(
+            method, g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h, poly
         )
         if mask != 0:
             theta_stuck, stuck = first_stuck_release(
@@ -407,7 +420,7 @@ def integrate(mdl, tol, run, rec, log, stop):
             clock[CLOCK_T] = t_end if last else t + h
             for i in range(m):
                 y[i] = y_new[i]
-                ks[0, i] = ks[6, i]
+                ks[0, i] = ks[fsal, i]
             for j in range(k):
                 if modes[j] != 0:
                     armed[j] = armed_next[j]
@@ -710,6 +723,7 @@ def simulate(
     tol: Tolerances = kernel_tolerances(options, h_max, slowest_period(model))
     counters = np.zeros(N_COUNTERS, dtype=np.int64)
     counters[C_SECTION_NEXT] = m_start
+    method = scheme(options.method)
     announce_compilation(integrate, decide_initial_modes)
     modes = np.zeros(k, dtype=np.int64)
     decide_initial_modes(mdl, t0, y, modes)
@@ -727,7 +741,7 @@ def simulate(
         section_target=np.int64(-1 if section_target is None else section_target),
     )
     while True:
-        code = integrate(mdl, tol, run, rec, log, stop)
+        code = integrate(mdl, tol, run, rec, log, stop, method)
         if code in (DONE, SECTION_TARGET):
             break
         if code == YIELDED:
@@ -748,10 +762,25 @@ def simulate(
     return _trajectory(model, run, rec, log, initial_modes, transient, status)
 
 
-# numba's cache stamp covers the defining file only; the kernels compile in these modules
-refresh_if_sources_changed(
-    integrate, sys.modules[__name__], dynamics, events, integrator, observe, friction
+# numba's cache stamp covers the defining file only; the kernels compile in these modules.
+# Every compiled function of them is guarded, not the kernel alone: a callee loaded from
+# its own cache (observe.record_interval, events' dense-output searches) keeps the
+# dense_value it was compiled with when integrator.py changes (this gave DOP853 samples
+# of the 5-row interpolant, errors 1e-8, until the callees' caches were dropped)
+_ENGINE_MODULES = (
+    sys.modules[__name__],
+    dynamics,
+    events,
+    integrator,
+    dop853,
+    bernstein,
+    observe,
+    friction,
 )
+for _module in _ENGINE_MODULES:
+    for _value in list(vars(_module).values()):
+        if getattr(_value, "__module__", None) == _module.__name__ and hasattr(_value, "_cache"):
+            refresh_if_sources_changed(_value, *_ENGINE_MODULES)
 refresh_if_sources_changed(decide_initial_modes, dynamics, friction)
 
 __all__ = [

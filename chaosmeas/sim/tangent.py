@@ -648,6 +648,12 @@ def tangent_run(
     read. ``tangent_error``: the tangent columns enter the step-size control too (else the
     state alone decides the steps, and the trajectory is exactly the engine's)."""
     options = options or IntegratorOptions()
+    if options.method != "DP54":
+        # the tangent stages are those of DP5(4): refuse rather than run another method
+        raise InputError(
+            f"the Lyapunov exponents integrate the tangent with DP54 only, not "
+            f'{options.method}: use --integrator DP54 (or [integrator] method = "DP54")'
+        )
     y = np.array(y0, dtype=np.float64).ravel()
     if y.size != model.n_state or not np.all(np.isfinite(y)):
         raise InputError(f"initial state must be {model.n_state} finite numbers")
