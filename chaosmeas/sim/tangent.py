@@ -631,6 +631,16 @@ class TangentRun:
     n_events: int
 
 
+def check_tangent_method(options: IntegratorOptions) -> None:
+    """Refuse an engine method other than DP5(4): the tangent stages are DP5(4)'s, and
+    running another method for the state would change the scene silently."""
+    if options.method != "DP54":
+        raise InputError(
+            f"the Lyapunov exponents integrate the tangent with DP54 only, not "
+            f'{options.method}: use --integrator DP54 (or [integrator] method = "DP54")'
+        )
+
+
 def tangent_run(
     model: StickSlipModel,
     y0,
@@ -648,12 +658,7 @@ def tangent_run(
     read. ``tangent_error``: the tangent columns enter the step-size control too (else the
     state alone decides the steps, and the trajectory is exactly the engine's)."""
     options = options or IntegratorOptions()
-    if options.method != "DP54":
-        # the tangent stages are those of DP5(4): refuse rather than run another method
-        raise InputError(
-            f"the Lyapunov exponents integrate the tangent with DP54 only, not "
-            f'{options.method}: use --integrator DP54 (or [integrator] method = "DP54")'
-        )
+    check_tangent_method(options)
     y = np.array(y0, dtype=np.float64).ravel()
     if y.size != model.n_state or not np.all(np.isfinite(y)):
         raise InputError(f"initial state must be {model.n_state} finite numbers")
