@@ -44,6 +44,24 @@ def test_an_empty_cache_is_seen_and_a_filled_one_is_not(tmp_path, monkeypatch):
     assert not compiled.needs_compilation(again.probe)
 
 
+def test_with_arguments_only_their_signature_counts(tmp_path, monkeypatch):
+    """A kernel cached for float arguments still needs compiling for int ones (the engine's
+    kernel is specialised per scene by the type of partial_stick), in this process and
+    from the on-disk cache of another."""
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    (tmp_path / "signature_probe.py").write_text(PROBE)
+    module = _import_probe(tmp_path, "signature_probe")
+    if getattr(module.probe, "_cache", None) is None:
+        pytest.skip("numba keeps no on-disk cache here")
+    assert compiled.needs_compilation(module.probe, (1.0,))
+    assert module.probe(1.0) == 2.0
+    assert not compiled.needs_compilation(module.probe, (1.0,))
+    assert compiled.needs_compilation(module.probe, (1,))
+    again = _import_probe(tmp_path, "signature_probe")
+    assert not compiled.needs_compilation(again.probe, (2.5,))
+    assert compiled.needs_compilation(again.probe, (1,))
+
+
 CALLEE = """
 from numba import njit
 
@@ -99,11 +117,11 @@ def test_a_changed_callee_module_is_not_run_from_a_stale_cache(tmp_path, monkeyp
 def test_the_notice_is_printed_once_and_only_for_an_empty_cache(monkeypatch):
     monkeypatch.setattr(compiled, "_announced", False)
     stream = io.StringIO()
-    monkeypatch.setattr(compiled, "needs_compilation", lambda kernel: False)
+    monkeypatch.setattr(compiled, "needs_compilation", lambda kernel, args=None: False)
     assert not compiled.announce_compilation(integrate, stream=stream)
     assert stream.getvalue() == ""
     # the fake empty-cache condition
-    monkeypatch.setattr(compiled, "needs_compilation", lambda kernel: True)
+    monkeypatch.setattr(compiled, "needs_compilation", lambda kernel, args=None: True)
     assert compiled.announce_compilation(integrate, stream=stream)
     assert not compiled.announce_compilation(integrate, stream=stream)
     text = stream.getvalue()
@@ -113,7 +131,7 @@ def test_the_notice_is_printed_once_and_only_for_an_empty_cache(monkeypatch):
 
 def test_the_notice_goes_to_stderr(monkeypatch, capsys):
     monkeypatch.setattr(compiled, "_announced", False)
-    monkeypatch.setattr(compiled, "needs_compilation", lambda kernel: True)
+    monkeypatch.setattr(compiled, "needs_compilation", lambda kernel, args=None: True)
     compiled.announce_compilation(integrate)
     captured = capsys.readouterr()
     assert captured.out == ""

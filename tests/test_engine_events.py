@@ -185,7 +185,7 @@ def _first_release(model, modes, j, rc, t, h, theta_limit=1.0):
     mdl = kernel_model(model)
     modes = np.asarray(modes, dtype=np.int64)
     phase = new_phase(model.n_dof, model.n_contacts)
-    update_phase(mdl, phase, modes, stuck_mask(modes))
+    update_phase(mdl, phase, modes, stuck_mask(modes), True)
     work = new_scratch(model.n_dof, model.n_contacts, rc.shape[0])
     return first_stuck_release(mdl, phase, modes, rc, t, h, theta_limit, RELEASE_TOL, work)
 

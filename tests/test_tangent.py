@@ -58,7 +58,7 @@ def test_phase_jacobian_is_the_variational_jacobian(model, y, modes):
     modes = np.array(modes, dtype=np.int64)
     y = np.array(y, dtype=float)
     phase = new_phase(model.n_dof, model.n_contacts)
-    update_phase(mdl, phase, modes, stuck_mask(modes))
+    update_phase(mdl, phase, modes, stuck_mask(modes), True)
     jac = np.empty((model.n_state, model.n_state))
     phase_jacobian(
         mdl.contacts, mdl.friction_params, mdl.friction_code, mdl.v0, mdl.velocity_scale,

@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
+from chaosmeas.sim.compiled import COMPILED_ONLY
 from chaosmeas.sim.events import first_slip_event, illinois_trial, illinois_update
 from chaosmeas.sim.integrator import DOP853, DP54
 
@@ -65,7 +66,7 @@ def nested_to_bernstein(work, q_row, out_row, rows):
     work[out_row, rows - 1] = work[q_row, 0] + work[q_row, 1]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def nested(q, rows, theta):
     """The nested form q0 + theta (q1 + (1 - theta) (q2 + ...)) at theta (as
     :func:`chaosmeas.sim.integrator.dense_value`, for one row of coefficients)."""
@@ -97,7 +98,7 @@ def nested_to_monomial(q, rows, out):
         out[0] += q[r]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def horner(a, degree, theta):
     """sum_j a[j] theta^j for j = 0..degree."""
     acc = a[degree]
@@ -106,7 +107,7 @@ def horner(a, degree, theta):
     return acc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def _monotone_root(a, degree, lo, hi, f_lo, tol):
     """Root of the polynomial a (monotone on [lo, hi], of opposite signs at the ends) by
     bisection to ``tol`` (or until the bracket stops shrinking)."""
@@ -124,7 +125,7 @@ def _monotone_root(a, degree, lo, hi, f_lo, tol):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def critical_points(work, n, tol):
     """Critical points of the degree-n polynomial in work[0, :n + 1] (power form) in
     (0, 1), ascending, by the derivative cascade: returns their count; they are in
@@ -169,10 +170,10 @@ def critical_points(work, n, tol):
     return count
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def _poly_root(q, rows, lo, hi, g_lo, g_hi, tol):
     """Crossing of the nested form q in [lo, hi] (q(lo) = g_lo > 0 >= g_hi = q(hi))."""
-    side = 0
+    side = np.int64(0)  # not a literal 0: one compiled illinois_update (stuck_mask)
     for it in range(200):
         if hi - lo <= tol:
             break
@@ -181,7 +182,7 @@ def _poly_root(q, rows, lo, hi, g_lo, g_hi, tol):
     return hi
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def poly_slip_event(work, rows, lowest, armed, touch_tol, event_tol_theta):
     """First event of a slip contact within a step: (theta, came_from_above), theta = 2.0
     for none; the event function's nested rows are in work[rows] and its smallest
@@ -233,7 +234,7 @@ def first_slip_event_poly(
     n_dof = g.shape[1]
     rows = rc.shape[0]
     theta_event = 2.0
-    contact = -1
+    contact = np.int64(-1)  # not a literal -1: see dynamics.stuck_mask
     for j in range(modes.size):
         sj = modes[j]
         if sj == 0:

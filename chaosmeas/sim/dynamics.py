@@ -20,6 +20,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from chaosmeas.sim.compiled import COMPILED_ONLY
 from chaosmeas.sim.models.friction import mu_slip
 from chaosmeas.sim.models.paper import StickSlipModel
 
@@ -109,8 +110,12 @@ def kernel_model(model: StickSlipModel) -> KernelModel:
 
 @njit(cache=True, error_model="numpy", inline="always")
 def stuck_mask(modes):
-    """Bit mask of the stuck contacts (mode 0)."""
-    mask = 0
+    """Bit mask of the stuck contacts (mode 0).
+
+    Starts from np.int64(0), not 0: a literal 0 flowing into a call makes numba type the
+    callee for Literal[int](0) first and then again for int64, compiling every kernel
+    below it twice (bench_first_run: 11 s of a first run's 50 s)."""
+    mask = np.int64(0)
     for j in range(modes.size):
         if modes[j] == 0:
             mask |= 1 << j
@@ -290,10 +295,14 @@ def phase_stale(built_for, modes):
 
 
 @njit(cache=True, error_model="numpy")
-def update_phase(mdl, phase, modes, mask):
-    """Reassemble ``phase`` for ``modes`` (stuck mask ``mask``)."""
+def update_phase(mdl, phase, modes, mask, partial_stick):
+    """Reassemble ``phase`` for ``modes`` (stuck mask ``mask``). The reaction operator is
+    only read by the stick-release search of a phase in which stuck contacts leave a
+    degree of freedom free: with ``partial_stick`` None (see
+    :func:`chaosmeas.sim.engine.integrate`) it is neither built nor compiled."""
     phase_operator(mdl, modes, mask, phase.lin, phase.drive, phase.const, phase.slip_dir)
-    reaction_operator(mdl, modes, mask, phase.r_lin, phase.r_drive, phase.r_const, phase.r_slip)
+    if partial_stick is not None:
+        reaction_operator(mdl, modes, mask, phase.r_lin, phase.r_drive, phase.r_const, phase.r_slip)
     for j in range(modes.size):
         phase.modes[j] = modes[j]
 
@@ -369,7 +378,7 @@ def reaction_operator(mdl, modes, mask, r_lin, r_drive, r_const, r_slip):
                         r_slip[j, jj] += ah * g[jj, c] * modes[jj] * load[jj]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def snap(mdl, y, modes, r, u):
     """Put the velocities back onto the stick constraints G_S p = w_belt (least M-norm)."""
     minv, g, sub_a, unit_col = mdl.minv, mdl.contacts, mdl.sub_a, mdl.unit_col
@@ -403,7 +412,7 @@ def snap(mdl, y, modes, r, u):
             y[2 * unit_col[j] + 1] = w_belt
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def resolve(mdl, t, y, modes, f, z, lam):
     """Release stuck contacts whose reaction exceeds the static bound (eq. 4), worst first."""
     bound = mdl.static_bound

@@ -44,7 +44,7 @@ from numba import njit
 from chaosmeas.errors import InputError, SimulationError
 from chaosmeas.sim import bernstein, dop853, dynamics, events, integrator, observe
 from chaosmeas.sim.bernstein import poly_scratch, slip_events
-from chaosmeas.sim.compiled import announce_compilation, refresh_if_sources_changed
+from chaosmeas.sim.compiled import COMPILED_ONLY, announce_compilation, refresh_if_sources_changed
 from chaosmeas.sim.dynamics import (
     KernelModel,
     contact_reactions,
@@ -218,7 +218,7 @@ def _check_limits(tol, stop, t, counts, window_events, steps_this_call):
     return RUNNING
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def _switch(mdl, t, y_event, contact, run, rec, log, work):
     """Apply the transition of ``contact`` at time t to (y, modes): a slip contact at belt
     speed sticks (or reverses), a stuck one breaks away in the direction its reaction
@@ -243,14 +243,14 @@ def _switch(mdl, t, y_event, contact, run, rec, log, work):
     log_changes(t, y_event, y, before, modes, rec, log, run.counters)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def _move_stuck(y, span):
     """Positions of a phase with every dof stuck after ``span``: q += p span."""
     for i in range(y.size // 2):
         y[2 * i] += y[2 * i + 1] * span
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def _stuck_phase(mdl, tol, run, rec, log, t_end, mask, rc, work):
     """The closed-form phase with every dof stuck, up to its breakaway (or t_end)."""
     y, clock, counters = run.y, run.clock, run.counters
@@ -274,15 +274,20 @@ def _stuck_phase(mdl, tol, run, rec, log, t_end, mask, rc, work):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def integrate(mdl, tol, run, rec, log, stop, method):
+def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
     """Advance ``run`` (t, y, modes) towards stop.t_end; resumable after any return.
 
     mdl: :class:`~chaosmeas.sim.dynamics.KernelModel`, tol:
     :class:`~chaosmeas.sim.integrator.Tolerances`, run: :class:`RunState`, rec and log:
     the observers' buffers, stop: :class:`Stop`, method: the Runge-Kutta method's tag
     (:func:`chaosmeas.sim.integrator.scheme`; its type picks the stepper, the dense output
-    and the slip-event search at compile time, one compiled kernel per method). Returns a
-    kernel code (DONE, ...).
+    and the slip-event search at compile time, one compiled kernel per method),
+    partial_stick: True when some set of stuck contacts leaves a degree of freedom free
+    (model B with one mass stuck), None when stuck contacts always hold every degree of
+    freedom (model A, the violin model, the beams: that phase is solved in closed form);
+    with None numba prunes the stuck-release search along the dense output before typing
+    it, so such a scene compiles a kernel without it (see :func:`partial_stick`). Returns
+    a kernel code (DONE, ...).
 
     Every array the step loop touches is taken out of its named tuple here, once, and
     the per-step helpers get those arrays (or scalars), never a named tuple: numba
@@ -365,7 +370,7 @@ def integrate(mdl, tol, run, rec, log, stop, method):
         if h <= resolution:
             return ERR_UNDERFLOW
         if phase_stale(phase_modes, modes):
-            update_phase(mdl, phase, modes, mask)
+            update_phase(mdl, phase, modes, mask, partial_stick)
         err = try_step(
             method, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
             y_stage, y_new, 0 if need_k1 else 1, rtol, atol,
@@ -404,12 +409,13 @@ def integrate(mdl, tol, run, rec, log, stop, method):
         theta_event, contact = slip_events(
             method, g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h, poly
         )
-        if mask != 0:
-            theta_stuck, stuck = first_stuck_release(
-                mdl, phase, modes, rc, t, h, min(theta_event, 1.0), event_tol, work
-            )
-            if theta_stuck < theta_event:
-                theta_event, contact = theta_stuck, stuck
+        if partial_stick is not None:  # a compile-time branch: see the docstring
+            if mask != 0:
+                theta_stuck, stuck = first_stuck_release(
+                    mdl, phase, modes, rc, t, h, min(theta_event, 1.0), event_tol, work
+                )
+                if theta_stuck < theta_event:
+                    theta_event, contact = theta_stuck, stuck
 
         if contact < 0:
             # most steps hold no sample and no section point: skip the call for them
@@ -467,6 +473,13 @@ _MESSAGES = {
     ERR_BREAKAWAY: "closed-form stick phase: breakaway search did not converge near t = {t:.9g}",
     ERR_MAX_EVENTS: "more than max_events transitions before t = {t:.9g}",
 }
+
+
+def partial_stick(mdl: KernelModel) -> bool | None:
+    """The ``partial_stick`` argument of :func:`integrate` for ``mdl``: True if a set of
+    stuck contacts leaves some degree of freedom free, else None (numba then compiles the
+    kernel without the stick-release search such a phase needs)."""
+    return True if bool(np.any(mdl.sub_full[1:] == 0)) else None
 
 
 def slowest_period(model: StickSlipModel) -> float:
@@ -724,10 +737,8 @@ def simulate(
     counters = np.zeros(N_COUNTERS, dtype=np.int64)
     counters[C_SECTION_NEXT] = m_start
     method = scheme(options.method)
-    announce_compilation(integrate, decide_initial_modes)
+    stick_search = partial_stick(mdl)
     modes = np.zeros(k, dtype=np.int64)
-    decide_initial_modes(mdl, t0, y, modes)
-    initial_modes = modes.copy()
     run = RunState(
         y=y,
         modes=modes,
@@ -740,8 +751,15 @@ def simulate(
         step_budget=np.int64(200_000 if progress is not None else 2**62),
         section_target=np.int64(-1 if section_target is None else section_target),
     )
+    # integrate has one specialisation per method and partial_stick: announce the one
+    # this scene needs
+    announce_compilation(
+        (integrate, (mdl, tol, run, rec, log, stop, method, stick_search)), decide_initial_modes
+    )
+    decide_initial_modes(mdl, t0, y, modes)  # y and modes of run, in place
+    initial_modes = modes.copy()
     while True:
-        code = integrate(mdl, tol, run, rec, log, stop, method)
+        code = integrate(mdl, tol, run, rec, log, stop, method, stick_search)
         if code in (DONE, SECTION_TARGET):
             break
         if code == YIELDED:
@@ -790,6 +808,7 @@ __all__ = [
     "contact_reactions",
     "contact_slip_velocity",
     "kernel_model",
+    "partial_stick",
     "simulate",
     "slowest_period",
     "stiffening_parameter",

@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from chaosmeas.sim.compiled import COMPILED_ONLY
 from chaosmeas.sim.dynamics import forces
 from chaosmeas.sim.models.friction import dmu_slip, mu_slip, mu_slip_bounds
 
@@ -76,7 +77,7 @@ def new_scratch(n, k, rows):
     )
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def event_functions(mdl, t, y, modes, mask, f, z, lam, out):
     """One function per contact, > 0 while its mode is valid (crossing to <= 0 = event)."""
     g = mdl.contacts
@@ -95,7 +96,7 @@ def event_functions(mdl, t, y, modes, mask, f, z, lam, out):
             out[j] = modes[j] * (w - w_belt)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def illinois_trial(a, b, ga, gb, iteration):
     """Next trial point of the Illinois method (modified regula falsi) on the bracket
     [a, b] with ga > 0 >= gb; a bisection every 8th iteration guarantees progress."""
@@ -107,7 +108,7 @@ def illinois_trial(a, b, ga, gb, iteration):
     return c
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def illinois_update(a, b, ga, gb, side, c, gc):
     """The bracket after the trial (c, gc): the end on the same side is replaced and, when
     the same end stays twice, the other end's value is halved (Illinois). Returns
@@ -125,10 +126,10 @@ def illinois_update(a, b, ga, gb, side, c, gc):
     return a, b, ga, gb, side
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def _quartic_root(q, a, b, ga, gb, tol):
     """Crossing of the quartic q in [a, b] (q(a) = ga > 0 >= gb = q(b)) to ``tol``."""
-    side = 0
+    side = np.int64(0)  # not a literal 0: one compiled illinois_update (stuck_mask)
     for it in range(200):
         if b - a <= tol:
             break
@@ -140,7 +141,7 @@ def _quartic_root(q, a, b, ga, gb, tol):
 # ---- stuck contacts, every degree of freedom held: closed form
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def safe_step(gap, slope, curvature):
     """Largest h with gap - slope h - curvature h^2/2 > 0 (no crossing before t + h)."""
     # a reaction exactly on the static bound and moving inwards (slope < 0) stays stuck:
@@ -155,7 +156,7 @@ def safe_step(gap, slope, curvature):
     return (disc - slope) / curvature
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def stuck_breakaway(mdl, t_a, y, mask, t_limit, event_tol, la, lb, lc):
     """Closed-form stick of every degree of freedom: first time after t_a at which some
     |lambda_j(t)| = mu0 F_N_j, with lambda(t) = la + lb (t - t_a) + lc cos(eta t).
@@ -249,7 +250,7 @@ def quartic(q, theta):
     return q[0] + theta * (q[1] + t1 * (q[2] + theta * (q[3] + t1 * q[4])))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def quartic_slope(q, theta):
     """d/dtheta of :func:`quartic` from the power form a0 + a1 theta + ... + a4 theta^4."""
     a1 = q[1] + q[2]
@@ -258,7 +259,7 @@ def quartic_slope(q, theta):
     return a1 + theta * (2.0 * a2 + theta * (3.0 * a3 + 4.0 * q[4] * theta))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def _slope_root(q, a, b, event_tol_theta):
     """Root of the slope on [a, b], where it is monotone and changes sign (bisection)."""
     sa = quartic_slope(q, a)
@@ -385,7 +386,7 @@ def first_slip_event(g, w_belt, rc, modes, armed, armed_next, touch_tol, event_t
     whether contact j's event function has been above touch_tol by the end of the step."""
     n = g.shape[1]
     theta_event = 2.0
-    contact = -1
+    contact = np.int64(-1)  # not a literal -1: see dynamics.stuck_mask
     for j in range(modes.size):
         sj = modes[j]
         if sj == 0:
@@ -466,7 +467,7 @@ def power_value_slope(a, row, theta):
     return value, slope
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def bernstein_range(c, degree, span):
     """(smallest, largest) Bernstein coefficient of sum_d c[d] theta^d (d <= degree) on
     [0, span]: bounds of the polynomial there (convex hull property)."""
@@ -486,7 +487,7 @@ def bernstein_range(c, degree, span):
     return lo, hi
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def derivative_bound(a, row, order, span, tmp):
     """Bound of |p^(order)| on [0, span] for p = sum_d a[row, d] theta^d (its Bernstein
     coefficients; tmp is scratch of a.shape[1] entries)."""
@@ -519,7 +520,7 @@ def reaction_on_dense(poly, j, modes, drive_j, r_slip, fcode, fp, eta, t, h, the
     return lam, rate
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def stuck_release(
     poly, j, modes, drive_j, r_slip, fcode, fp, eta, t, h, bound, curvature, theta_limit, tol
 ):  # fmt: skip
@@ -564,7 +565,7 @@ def stuck_release(
                 )
                 g_end = bound - abs(lam_end)
                 if g_end <= 0.0:
-                    a, b, ga, gb, side = theta, end, gap, g_end, 0
+                    a, b, ga, gb, side = theta, end, gap, g_end, np.int64(0)
                     for it in range(200):
                         if b - a <= tol:
                             break
@@ -640,12 +641,12 @@ def first_stuck_release(mdl, phase, modes, rc, t, h, theta_limit, event_tol, wor
         # x_i >= 0 up to theta_limit, the slip contacts' first event (located exactly);
         # the hull's lower end may lie below, towards the pole of law II's continuation
         lo = max(lo, 0.0)
-        speed_rate = derivative_bound(poly, i, 1, theta_limit, coef)
-        speed_curvature = derivative_bound(poly, i, 2, theta_limit, coef)
+        speed_rate = derivative_bound(poly, i, np.int64(1), theta_limit, coef)
+        speed_curvature = derivative_bound(poly, i, np.int64(2), theta_limit, coef)
         m1, m2 = mu_slip_bounds(fcode, fp, lo, hi)
         mu_curvature[i] = m2 * speed_rate * speed_rate + m1 * speed_curvature
     theta_event = 2.0
-    contact = -1
+    contact = np.int64(-1)  # not a literal -1: see dynamics.stuck_mask
     tol = event_tol / h
     drive_scale = (eta * h) ** 2
     for j in range(k):
@@ -658,7 +659,7 @@ def first_stuck_release(mdl, phase, modes, rc, t, h, theta_limit, event_tol, wor
             coef[r] = acc
         coef[0] += r_const[j]
         nested_to_power(coef, poly[j])
-        curvature = derivative_bound(poly, j, 2, theta_limit, coef)
+        curvature = derivative_bound(poly, j, np.int64(2), theta_limit, coef)
         curvature += abs(r_drive[j]) * drive_scale
         for i in range(k):
             if modes[i] != 0 and r_slip[j, i] != 0.0:

@@ -30,6 +30,7 @@ from numba.extending import overload
 
 from chaosmeas.errors import InputError
 from chaosmeas.sim import dop853
+from chaosmeas.sim.compiled import COMPILED_ONLY
 from chaosmeas.sim.dynamics import phase_field
 
 # Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, II.5)
@@ -183,7 +184,7 @@ def dense_value(rc, theta, out):
         out[i] = acc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def linear_dense(rc, y, span):
     """Dense-output rows of the motion q(t) = q0 + p (t - t_a), p fixed over ``span``."""
     m = y.size

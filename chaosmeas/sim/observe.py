@@ -23,6 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from chaosmeas.sim.compiled import COMPILED_ONLY
 from chaosmeas.sim.integrator import dense_value
 
 SECTION_NONE = 0
@@ -119,7 +120,7 @@ def stick_intervals(
     return np.array(intervals, dtype=np.float64).reshape(-1, 2)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def _store_row(rows, n, values):
     """rows[n] <- values, element by element: a slice assignment would compile numba's
     broadcast checks and their error-message formatting into the kernel (about a sixth
@@ -140,7 +141,7 @@ def next_record_time(rec, counters):
     return t_next
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def record_interval(rc, t_a, h, t_b, rec, counters, scratch):
     """Record the uniform samples and stroboscopic points in (t_a, t_b] (t_a itself for
     k = 0) from the interpolant ``rc`` of the phase [t_a, t_a + h]. Returns True when a
@@ -182,7 +183,7 @@ def record_interval(rc, t_a, h, t_b, rec, counters, scratch):
     return False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def log_changes(t, y_event, y, before, modes, rec, log, counters):
     """Count, log and section the mode changes before -> modes at time t: the log keeps
     the state y_event on the switching surface, the event section the state y after it."""

@@ -42,7 +42,7 @@ from numba import njit
 
 from chaosmeas.errors import InputError, SimulationError
 from chaosmeas.sim import dynamics, events, integrator, variational
-from chaosmeas.sim.compiled import announce_compilation, refresh_if_sources_changed
+from chaosmeas.sim.compiled import COMPILED_ONLY, announce_compilation, refresh_if_sources_changed
 from chaosmeas.sim.dynamics import (
     decide_initial_modes,
     forces,
@@ -63,6 +63,7 @@ from chaosmeas.sim.engine import (
     ERR_STIFF,
     ERR_UNDERFLOW,
     IntegratorOptions,
+    partial_stick,
     simulate,
     slowest_period,
 )
@@ -194,7 +195,7 @@ def tangent_update(h, qt, kc, kq, b, e, q_new, rtol, atol):
     return err2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def gram_schmidt(q, k, sums, collapse_tol):
     """Orthonormalise the rows 0..k-1 of q (the tangent columns; modified Gram-Schmidt,
     twice) and add log |R_ii| to sums[i]. A row whose norm falls below collapse_tol times
@@ -233,7 +234,7 @@ def gram_schmidt(q, k, sums, collapse_tol):
     return k
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def set_flow_column(mdl, t, y, modes, q, vwork, reference_norm):
     """Row 0 of q <- f(t, y) / reference_norm (the propagated flow direction, exactly).
     Returns |f(t, y)|."""
@@ -254,7 +255,7 @@ def set_direction_row(q, fy, reference_norm):
     return norm
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def apply_saltation(sal, q, k, tmp):
     """q[c] <- S q[c] for the rows c < k; returns max(1, max |S_rc|) (the scale of S)."""
     m = q.shape[1]
@@ -273,7 +274,7 @@ def apply_saltation(sal, q, k, tmp):
     return size
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def project_on_stick(mdl, modes, q, tmp_q):
     """Project the velocity parts of the tangent rows onto the stick constraints of
     ``modes`` (Pi_S = (Pi_S M^-1) M): a start with stuck contacts."""
@@ -295,7 +296,7 @@ def project_on_stick(mdl, modes, q, tmp_q):
             q[c, 2 * i + 1] = tmp_q[i]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def _record_sums(q, kc, sums, scratch_q, scratch_sums, autonomous, flow_norm, mdl, t, y_s,
                  modes, vwork, sums_out, k_out, i_s):  # fmt: skip
     """sums_out[i_s] <- the running log sums with the QR of the tangent rows q at a sample
@@ -321,13 +322,15 @@ def _record_sums(q, kc, sums, scratch_q, scratch_sums, autonomous, flow_norm, md
 
 @njit(cache=True, error_model="numpy")
 def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_error,
-                      sums_out, k_out, stats):  # fmt: skip
+                      sums_out, k_out, stats, partial_stick):  # fmt: skip
     """Integrate the state y (modes ``modes``, both updated in place) from t0 to t_end
     with the tangent columns Q (start: identity, projected onto a stick), as the engine's
     :func:`~chaosmeas.sim.engine.integrate` does the state alone (same steps, events and
     stick phases). sums_out[i], k_out[i] <- the accumulated log R_ii and the number of
     columns left at the sample times s_t[i] (increasing, in (t0, t_end]). stats <-
-    (steps, rejected, events). Returns (code, t): an engine code (DONE, ERR_*)."""
+    (steps, rejected, events). partial_stick: as for the engine's kernel (None compiles
+    it without the stuck-release search, :func:`chaosmeas.sim.engine.partial_stick`).
+    Returns (code, t): an engine code (DONE, ERR_*)."""
     rtol, atol, event_tol = tol.rtol, tol.atol, tol.event_tol
     k = modes.size
     m = y.size
@@ -385,7 +388,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
     n_rejected = 0
     n_events = 0
     need_k1 = True
-    i_s = 0
+    i_s = np.int64(0)  # not a literal 0: one compiled _record_sums (see stuck_mask)
     n_s = s_t.size
     code = DONE
     while True:
@@ -464,7 +467,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                 code = ERR_UNDERFLOW
                 break
             if phase_stale(phase_modes, modes):
-                update_phase(mdl, phase, modes, mask)
+                update_phase(mdl, phase, modes, mask, partial_stick)
             err = attempt_step(
                 g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
                 y_stage, y_new, 0 if need_k1 else 1, rtol, atol,
@@ -507,12 +510,13 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
             theta_event, contact = first_slip_event(
                 g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
             )
-            if mask != 0:
-                theta_stuck, stuck = first_stuck_release(
-                    mdl, phase, modes, rc, t, h, min(theta_event, 1.0), event_tol, work
-                )
-                if theta_stuck < theta_event:
-                    theta_event, contact = theta_stuck, stuck
+            if partial_stick is not None:  # a compile-time branch, as in the engine
+                if mask != 0:
+                    theta_stuck, stuck = first_stuck_release(
+                        mdl, phase, modes, rc, t, h, min(theta_event, 1.0), event_tol, work
+                    )
+                    if theta_stuck < theta_event:
+                        theta_event, contact = theta_stuck, stuck
             t_stop = t_end if (contact < 0 and last) else t + h
             if contact >= 0:
                 t_stop = t + theta_event * h
@@ -666,18 +670,18 @@ def tangent_run(
     if model.forced:
         h_max = min(h_max, 2.0 * math.pi / model.eta / 8.0)
     tol = kernel_tolerances(options, h_max, slowest_period(model))
-    announce_compilation(integrate_tangent, decide_initial_modes)
     modes = np.zeros(model.n_contacts, dtype=np.int64)
     y_start = y.copy()
-    decide_initial_modes(mdl, t0, y, modes)
-    initial_modes = modes.copy()
     sums = np.zeros((s_t.size, model.n_state))
     k_out = np.zeros(s_t.size, dtype=np.int64)
     stats = np.zeros(3, dtype=np.int64)
-    code, t_final = integrate_tangent(
-        mdl, tol, y, modes, t0, t_end, s_t, not model.forced, bool(tangent_error), sums,
-        k_out, stats,
-    )  # fmt: skip
+    args = (mdl, tol, y, modes, t0, t_end, s_t, not model.forced, bool(tangent_error), sums,
+            k_out, stats, partial_stick(mdl))  # fmt: skip
+    # one specialisation per partial_stick: announce the one this scene needs
+    announce_compilation((integrate_tangent, args), decide_initial_modes)
+    decide_initial_modes(mdl, t0, y, modes)
+    initial_modes = modes.copy()
+    code, t_final = integrate_tangent(*args)
     if code != DONE:
         # the engine meets the same trouble on the same steps: let it say what it is
         simulate(model, y_start, t_end, t0=t0, options=options, log_events=False)

@@ -63,7 +63,7 @@ def workspace(n_dof, n_contacts):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def damping_jacobian(mdl, y, modes, dfdp):
     """dfdp <- d f_free / d p = -C - sum over slipping contacts F_N omega mu' G_j^T G_j."""
     cc, g, load = mdl.damping, mdl.contacts, mdl.normal_load
@@ -87,7 +87,7 @@ def damping_jacobian(mdl, y, modes, dfdp):
                 dfdp[i, l] -= coeff * g[j, i] * g[j, l]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def projected_inverse_mass(mdl, mask, pm):
     """pm <- Pi_S M^-1 = M^-1 - M^-1 G^T A_S G M^-1 (A_S zero outside the stuck set)."""
     minv, g, hh, sub_a = mdl.minv, mdl.contacts, mdl.contacts_minv, mdl.sub_a
@@ -136,7 +136,7 @@ def flow(mdl, t, y, modes, work, out):
     rhs(mdl, t, y, modes, stuck_mask(modes), work[0], work[1], work[2], out)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def reaction_gradient(mdl, t, y, modes, j, work, grad):
     """grad <- d lambda_j / d y of stuck contact j; returns (lambda_j, d lambda_j / d t).
 
@@ -170,7 +170,7 @@ def reaction_gradient(mdl, t, y, modes, j, work, grad):
     return lam_j, dldt
 
 
-@njit(cache=True)
+@njit(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 def trigger_contact(mdl, t, y_minus, before, after, work):
     """The contact whose switching surface was crossed: among the contacts that changed
     mode, the one whose event function (old modes) is closest to zero; others were

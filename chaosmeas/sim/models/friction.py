@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import SceneError
+from chaosmeas.sim.compiled import COMPILED_ONLY
 
 LAW_I_CODE = 1
 LAW_II_CODE = 2
@@ -108,7 +109,7 @@ FIG3C_LAW_I = LawI(mu0=0.4, mu=0.23)
 FIG3D_LAW_II = LawII(mu0=0.4, mu1=0.1, lam=99.4, alpha=0.7)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def mu_slip(code, params, speed):
     """mu on a slip branch as a function of speed = sgn(v_r) v_r (may dip below 0)."""
     if code == LAW_I_CODE:
@@ -116,7 +117,7 @@ def mu_slip(code, params, speed):
     return (params[0] - params[1]) / (1.0 + params[2] * speed) + params[1] + params[3] * speed**2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**COMPILED_ONLY)
 def dmu_slip(code, params, speed):
     """d mu / d speed on a slip branch (speed = sgn(v_r) v_r)."""
     if code == LAW_I_CODE:
