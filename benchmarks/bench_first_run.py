@@ -7,8 +7,8 @@ Times, each in a fresh process of this checkout with an empty numba cache
 2. ``chaosmeas lyapunov model_a`` (target: first run within 10 s);
 3. ``chaosmeas synth --size small`` (the issue's third first-run figure; no target).
 
-``--before PATH``: also time each first run (empty cache) of the checkout at PATH (a
-``git archive`` of the base branch, say), in the same session, for a before/after table.
+``--before PATH``: also time each first and cached run of the checkout at PATH (a ``git
+archive`` of the base branch, say), in the same session, for a before/after table.
 
 Wall and CPU seconds (of the child process) are printed with the load average, and the
 first line of stderr (the first-run notice); written to benchmarks/results/bench_first_run.txt.
@@ -76,6 +76,9 @@ def main() -> int:
             with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
                 wall, cpu, _notice = run(args, cache, out, before.resolve())
                 say(f"{label:34s} before, empty: wall {wall:6.1f} s  cpu {cpu:6.1f} s")
+                wall, cpu, notice = run(args, cache, out, before.resolve())
+                say(f"{label:34s} before, cached: wall {wall:5.1f} s  cpu {cpu:6.1f} s")
+                say(f"{'':34s} stderr      : {notice}")
         with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
             wall, cpu, notice = run(args, cache, out)
             say(

@@ -3,6 +3,10 @@ cache is empty."""
 
 import importlib.util
 import io
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -136,3 +140,42 @@ def test_the_notice_goes_to_stderr(monkeypatch, capsys):
     captured = capsys.readouterr()
     assert captured.out == ""
     assert "first run" in captured.err
+
+
+CACHED_IN_A_NEW_PROCESS = """
+import sys
+from chaosmeas.sim import compiled, engine
+from chaosmeas.sim.scene import load_scene
+if sys.argv[1] == "fill":
+    import numpy as np
+    scene = load_scene("model_a")
+    model = scene.build_model()
+    modes = np.zeros(model.n_contacts, dtype=np.int64)
+    engine.decide_initial_modes(engine.kernel_model(model), 0.0, scene.y0.copy(), modes)
+    cache = getattr(engine.decide_initial_modes, "_cache", None)
+    print("cached" if getattr(cache, "_cache_file", None) is not None else "no cache")
+else:
+    print(compiled.needs_compilation(engine.decide_initial_modes))
+"""
+
+
+def test_importing_the_engine_keeps_a_filled_cache(tmp_path):
+    """The engine guards each kernel's cache with one fingerprint of its sources: a kernel
+    guarded twice with different module sets (decide_initial_modes was) had its cache
+    dropped on every import, recompiled and announced on every cached run."""
+    script = tmp_path / "cached_probe.py"
+    script.write_text(CACHED_IN_A_NEW_PROCESS)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    root = Path(__file__).resolve().parents[1]
+    env["PYTHONPATH"] = os.pathsep.join([str(root), env.get("PYTHONPATH", "")])
+
+    def needs(mode):
+        done = subprocess.run(
+            [sys.executable, str(script), mode], env=env, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr
+        return done.stdout.strip().splitlines()[-1]
+
+    if needs("fill") != "cached":
+        pytest.skip("numba keeps no on-disk cache here")
+    assert needs("check") == "False"

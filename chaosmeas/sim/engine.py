@@ -799,7 +799,8 @@ for _module in _ENGINE_MODULES:
     for _value in list(vars(_module).values()):
         if getattr(_value, "__module__", None) == _module.__name__ and hasattr(_value, "_cache"):
             refresh_if_sources_changed(_value, *_ENGINE_MODULES)
-refresh_if_sources_changed(decide_initial_modes, dynamics, friction)
+# (decide_initial_modes, of dynamics, is among them: a second guard with other modules
+# would see another fingerprint and drop its cache on every import)
 
 __all__ = [
     "IntegratorOptions",
