@@ -318,32 +318,32 @@ def _reference_histogram(Y, order, radii, theiler, euclidean, table, base, shift
 
 
 @njit(cache=True)
-def _box_grid(x, delay, n_vectors, lo, eps, bs, rank, limit):
-    """The partners (vectors v with rank[v] < ``limit``) dealt into boxes of side ``eps`` on
+def _box_grid(x, delay, vectors, lo, eps, bs):
+    """The partners ``vectors`` (indices in time order) dealt into boxes of side ``eps`` on
     (x_v, x_{v+T}), box indices modulo ``bs`` (a power of two): members[start[c]:start[c+1]]
-    are the partners in box c, in time order."""
+    are the partners in box c, in time order, and first[...] their x_v. O(len(vectors)
+    + bs^2): a partner subset costs its own size, not the record's."""
     ib = bs - 1
+    n = vectors.size
     start = np.zeros(bs * bs + 1, dtype=np.int64)
-    cell = np.full(n_vectors, -1, dtype=np.int32)
-    for v in range(n_vectors):
-        if rank[v] >= limit:
-            continue
+    cell = np.empty(n, dtype=np.int32)
+    for s in range(n):
+        v = vectors[s]
         cx = int((x[v] - lo) / eps) & ib
         cy = int((x[v + delay] - lo) / eps) & ib
         c = cx * bs + cy
-        cell[v] = c
+        cell[s] = c
         start[c + 1] += 1
     for c in range(bs * bs):
         start[c + 1] += start[c]
     fill = start[:-1].copy()
-    members = np.empty(max(start[-1], 1), dtype=np.int32)
-    first = np.empty(max(start[-1], 1))
-    for v in range(n_vectors):
-        c = cell[v]
-        if c >= 0:
-            members[fill[c]] = v
-            first[fill[c]] = x[v]
-            fill[c] += 1
+    members = np.empty(max(n, 1), dtype=np.int32)
+    first = np.empty(max(n, 1))
+    for s in range(n):
+        c = cell[s]
+        members[fill[c]] = vectors[s]
+        first[fill[c]] = x[vectors[s]]
+        fill[c] += 1
     return start, members, first
 
 
@@ -427,12 +427,52 @@ def _radius_reached(block, k, d):
     return k < block.size and block[k] <= d
 
 
+@njit(cache=True, inline="always")
+def _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, radii, r_top, local):
+    """local[k, b] += 1 for the pair (i, j) of first-coordinate gaps g0, g1 (both < r_top),
+    with d_{k+1}(i, j) in bin b (b = #radii <= d), for m = 2, 3, ... while d_m < r_top."""
+    # d_m only grows with m, so its bin index is found by stepping on from the previous
+    # one (at most len(radii) steps for the whole pair)
+    nb = radii.size
+    if euclidean:
+        acc = g0 * g0 + g1 * g1
+        d = np.sqrt(acc)
+        if d >= r_top:
+            return
+        b = 0
+        while b < nb and radii[b] <= d:
+            b += 1
+        local[1, b] += 1
+        for k in range(2, max_m):
+            diff = x[i + k * delay] - x[j + k * delay]
+            acc += diff * diff
+            d = np.sqrt(acc)
+            if d >= r_top:
+                break
+            while b < nb and radii[b] <= d:
+                b += 1
+            local[k, b] += 1
+    else:
+        d = max(g0, g1)
+        b = 0
+        while b < nb and radii[b] <= d:
+            b += 1
+        local[1, b] += 1
+        for k in range(2, max_m):
+            d = max(d, abs(x[i + k * delay] - x[j + k * delay]))
+            if d >= r_top:
+                break
+            while b < nb and radii[b] <= d:
+                b += 1
+            local[k, b] += 1
+
+
 @njit(cache=True)
 def _box_walk(x, delay, max_m, i, theiler, euclidean, radii, r_top, lo, eps, bs, start,
               members, first, local):  # fmt: skip
     """local[k, b] += pairs (i, j), j outside i's Theiler window, with d_{k+1}(i, j) in bin b
-    (b = #radii <= d), for m = 2, 3, ... while d_m < r_top (<= eps). Returns the vectors
-    visited."""
+    (b = #radii <= d), for m = 2, 3, ... while d_m < r_top (<= eps), j from the 9 boxes
+    around i. Returns the vectors visited."""
     ib = bs - 1
     x0 = x[i]
     x1 = x[i + delay]
@@ -451,53 +491,50 @@ def _box_walk(x, delay, max_m, i, theiler, euclidean, radii, r_top, lo, eps, bs,
                 g1 = abs(x[j + delay] - x1)
                 if g1 >= r_top or abs(j - i) <= theiler:
                     continue
-                # d_m only grows with m, so its bin index is found by stepping on from
-                # the previous one (at most len(radii) steps for the whole pair)
-                nb = radii.size
-                if euclidean:
-                    acc = g0 * g0 + g1 * g1
-                    d = np.sqrt(acc)
-                    if d >= r_top:
-                        continue
-                    b = 0
-                    while b < nb and radii[b] <= d:
-                        b += 1
-                    local[1, b] += 1
-                    for k in range(2, max_m):
-                        diff = x[i + k * delay] - x[j + k * delay]
-                        acc += diff * diff
-                        d = np.sqrt(acc)
-                        if d >= r_top:
-                            break
-                        while b < nb and radii[b] <= d:
-                            b += 1
-                        local[k, b] += 1
-                else:
-                    d = max(g0, g1)
-                    b = 0
-                    while b < nb and radii[b] <= d:
-                        b += 1
-                    local[1, b] += 1
-                    for k in range(2, max_m):
-                        d = max(d, abs(x[i + k * delay] - x[j + k * delay]))
-                        if d >= r_top:
-                            break
-                        while b < nb and radii[b] <= d:
-                            b += 1
-                        local[k, b] += 1
+                _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, radii, r_top, local)
+    return visited
+
+
+@njit(cache=True)
+def _scan_walk(x, delay, max_m, n_vectors, i, theiler, euclidean, radii, r_top, lo, eps, bs,
+               local):  # fmt: skip
+    """:func:`_box_walk` without a grid: every vector is tested for the 9 boxes around i
+    (the same box arithmetic as :func:`_box_grid`, so the same pairs and visits), in one
+    sequential pass. Cheaper than dealing the record into boxes for a few reference
+    points (a block's probe, before it knows whether its partners will be a subset)."""
+    ib = bs - 1
+    x0 = x[i]
+    x1 = x[i + delay]
+    cx = int((x0 - lo) / eps)
+    cy = int((x1 - lo) / eps)
+    visited = 0
+    for j in range(n_vectors):
+        if ((int((x[j] - lo) / eps) & ib) - (cx - 1)) & ib > 2:
+            continue
+        if ((int((x[j + delay] - lo) / eps) & ib) - (cy - 1)) & ib > 2:
+            continue
+        visited += 1
+        g0 = abs(x[j] - x0)
+        if g0 >= r_top:
+            continue
+        g1 = abs(x[j + delay] - x1)
+        if g1 >= r_top or abs(j - i) <= theiler:
+            continue
+        _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, radii, r_top, local)
     return visited
 
 
 class _FixedMassData(NamedTuple):
     """The arrays a fixed-mass sum reads: the series, its sorted first coordinate, the
     reference points in drawing order (``refs``) and each vector's place in that order
-    (``rank``), the radii, the radii the box grids are sided with, and the blocks of radii
-    [lows[c], highs[c])."""
+    (``rank``), every vector index in time order (``every``), the radii, the radii the box
+    grids are sided with, and the blocks of radii [lows[c], highs[c])."""
 
     x: np.ndarray
     sorted_first: np.ndarray
     refs: np.ndarray
     rank: np.ndarray
+    every: np.ndarray
     radii: np.ndarray
     grid_radii: np.ndarray
     lows: np.ndarray
@@ -550,6 +587,7 @@ def _fixed_mass(data, rules, out):
     first ``limit`` vectors of the drawing order only (a random subset, at least
     ``min_partners``), so that each later reference point costs ~``ref_visits``."""
     x, sorted_first, refs, rank = data.x, data.sorted_first, data.refs, data.rank
+    every = data.every
     radii, grid_radii, lows, highs = data.radii, data.grid_radii, data.lows, data.highs
     delay, max_m, n_vectors, theiler = rules.delay, rules.max_m, rules.n_vectors, rules.theiler
     euclidean, lo, bs = rules.euclidean, rules.lo, rules.bs
@@ -566,12 +604,12 @@ def _fixed_mass(data, rules, out):
         eps = grid_radii[e1 - 1]
         eps_top = block[rb - 1]
         limit = n_vectors  # the m >= 2 partners: the vectors of rank < limit
-        if max_m > 1:
-            start, members, first = _box_grid(x, delay, n_vectors, lo, eps, bs, rank, limit)
-        else:
-            start = np.zeros(2, dtype=np.int64)
-            members = np.zeros(1, dtype=np.int32)
-            first = np.zeros(1)
+        # no grid for the probe's reference points (a sequential scan finds their pairs);
+        # the probe's cost then decides whether the grid holds every vector or a subset
+        gridded = False
+        start = np.zeros(2, dtype=np.int64)
+        members = np.zeros(1, dtype=np.int32)
+        first = np.zeros(1)
         local = np.zeros((max_m, rb + 1), dtype=np.int64)
         hist1 = np.zeros(rb + 1, dtype=np.int64)
         counts1 = np.zeros(rb, dtype=np.int64)
@@ -590,12 +628,10 @@ def _fixed_mass(data, rules, out):
                 # the first reference points' cost decides the partner subset
                 per_ref = (visits - REFERENCE_COST * a) / a
                 if per_ref > ref_visits:
-                    subset = max(min_partners, int(n_vectors * ref_visits / per_ref))
-                    if subset < limit:
-                        limit = subset
-                        start, members, first = _box_grid(
-                            x, delay, n_vectors, lo, eps, bs, rank, limit
-                        )
+                    limit = min(limit, max(min_partners, int(n_vectors * ref_visits / per_ref)))
+                partners_now = every if limit >= n_vectors else np.sort(refs[:limit])
+                start, members, first = _box_grid(x, delay, partners_now, lo, eps, bs)
+                gridded = True
             if a >= floor:
                 # above any scaling region (C_M already large at the block's smallest
                 # radius) the pilot's reference points suffice
@@ -624,9 +660,13 @@ def _fixed_mass(data, rules, out):
                 for m in range(1, max_m):
                     for b in range(rb):
                         local[m, b] = 0
-                visits += _box_walk(x, delay, max_m, i, theiler, euclidean, block,
-                                    eps_top, lo, eps, bs, start, members, first,
-                                    local)  # fmt: skip
+                if gridded:
+                    visits += _box_walk(x, delay, max_m, i, theiler, euclidean, block,
+                                        eps_top, lo, eps, bs, start, members, first,
+                                        local)  # fmt: skip
+                else:
+                    visits += _scan_walk(x, delay, max_m, n_vectors, i, theiler, euclidean,
+                                         block, eps_top, lo, eps, bs, local)  # fmt: skip
             for b in range(rb):
                 f_used[b] += 1
                 f_tested1[b] += partners1
@@ -1012,7 +1052,8 @@ def fixed_mass_correlation_sum(
 
     rank = np.empty(n_vectors, dtype=np.int64)
     rank[refs] = np.arange(n_vectors)
-    data = _FixedMassData(x, sorted_first, refs, rank, radii, grid_radii, lows, highs)
+    every = np.arange(n_vectors, dtype=np.int64)
+    data = _FixedMassData(x, sorted_first, refs, rank, every, radii, grid_radii, lows, highs)
     ref_visits = float(max_visits) / float(min_references)
     rules = _FixedMassRules(
         int(delay), max_m, int(n_vectors), int(theiler), euclidean, lo, bs, int(target_pairs),
