@@ -348,6 +348,18 @@ def _box_grid(x, delay, vectors, lo, eps, bs):
 
 
 @njit(cache=True)
+def _in_subset(rank, limit):
+    """The vectors v with rank[v] < ``limit``, in time order (one sequential pass)."""
+    out = np.empty(limit, dtype=np.int64)
+    n = 0
+    for v in range(rank.size):
+        if rank[v] < limit:
+            out[n] = v
+            n += 1
+    return out[:n]
+
+
+@njit(cache=True)
 def _subset_partners(rank, limit, n_vectors, i, theiler):
     """#{partners j of reference i}: vectors with rank[j] < ``limit`` outside i's Theiler
     window |i - j| <= W."""
@@ -629,7 +641,12 @@ def _fixed_mass(data, rules, out):
                 per_ref = (visits - REFERENCE_COST * a) / a
                 if per_ref > ref_visits:
                     limit = min(limit, max(min_partners, int(n_vectors * ref_visits / per_ref)))
-                partners_now = every if limit >= n_vectors else np.sort(refs[:limit])
+                if limit >= n_vectors:
+                    partners_now = every
+                elif 16 * limit < n_vectors:
+                    partners_now = np.sort(refs[:limit])  # a small subset: sort it
+                else:
+                    partners_now = _in_subset(rank, limit)  # a large one: filter in order
                 start, members, first = _box_grid(x, delay, partners_now, lo, eps, bs)
                 gridded = True
             if a >= floor:
