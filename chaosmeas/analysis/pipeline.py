@@ -530,22 +530,7 @@ def analyse(
     # 2.-3. embedding and correlation sums
     start = time.perf_counter()
     report("correlation", 0.02)
-    record = x if config.max_correlation_samples is None else x[: config.max_correlation_samples]
-    if record.size < x.size:
-        warnings.append(
-            f"the correlation sums used the first {record.size} of {x.size} samples "
-            "(max_correlation_samples)"
-        )
-    # an oversampled record: strided vectors cover all of it (exact delay vectors of x)
-    stride = max(1, tau // max(1, int(config.samples_per_delay)))
-    stride = max(1, min(stride, record.size // max(1, int(config.min_strided_samples))))
-    if stride > 1:
-        record = np.ascontiguousarray(record[::stride])
-        warnings.append(
-            f"the delay spans {tau} samples: the delay vectors use every {stride}th sample "
-            f"(delay {max(1, round(tau / stride))} strided samples, "
-            f"{record.size} of them)"
-        )
+    record, stride = _embedded_record(x, tau, config, warnings)
     tau_e = max(1, round(tau / stride))
     theiler_e = -(-theiler // stride)
     rate_e = None if rate is None else rate / stride
@@ -612,36 +597,10 @@ def analyse(
     test = None
     if run:
         series = x if stride == 1 else record
-        segment = series[: config.surrogate_max_samples]
-        if segment.size < series.size:
-            warnings.append(
-                f"the surrogate test used the first {segment.size} of {series.size} samples"
-                + (f" (every {stride}th)" if stride > 1 else "")
-            )
-        d2 = dimension.value if dimension.value is not None else 2.0
-        m_pred = int(min(config.max_dim, max(2, math.ceil(d2) + 1)))
-        if noise_reduction is None:
-            test = surrogate_test(
-                segment,
-                config.surrogate_statistic,
-                n_surrogates=config.n_surrogates,
-                seed=config.seed,
-                delay=tau_e,
-                dimension=m_pred,
-            )
-        else:  # issue 15: surrogates of the raw record, denoised like the data
-
-            def denoise(series):
-                return reduce_noise(series, config.denoise, theiler=theiler).cleaned
-
-            test = denoised_surrogate_test(
-                raw[: config.surrogate_max_samples],
-                denoise,
-                dimension=m_pred,
-                delay=tau,
-                n_surrogates=config.n_surrogates,
-                seed=config.seed,
-            )
+        test = _surrogate_stage(
+            series, raw, stride, tau, tau_e, theiler, dimension, noise_reduction, config,
+            warnings,
+        )  # fmt: skip
     tick("surrogates", start)
 
     # 5c. verdict
@@ -688,6 +647,65 @@ def analyse(
         stride=stride,
         noise=noise,
         signal_std=signal_std,
+    )
+
+
+def _embedded_record(x, tau: int, config: AnalysisConfig, warnings: list) -> tuple:
+    """The record the correlation sums embed and its stride: the first
+    ``max_correlation_samples`` samples (all by default); an oversampled record (delay above
+    ``samples_per_delay`` samples) strided so that its vectors cover all of it (exact delay
+    vectors of x), never to fewer than ``min_strided_samples`` samples."""
+    record = x if config.max_correlation_samples is None else x[: config.max_correlation_samples]
+    if record.size < x.size:
+        warnings.append(
+            f"the correlation sums used the first {record.size} of {x.size} samples "
+            "(max_correlation_samples)"
+        )
+    stride = max(1, tau // max(1, int(config.samples_per_delay)))
+    stride = max(1, min(stride, record.size // max(1, int(config.min_strided_samples))))
+    if stride > 1:
+        record = np.ascontiguousarray(record[::stride])
+        warnings.append(
+            f"the delay spans {tau} samples: the delay vectors use every {stride}th sample "
+            f"(delay {max(1, round(tau / stride))} strided samples, "
+            f"{record.size} of them)"
+        )
+    return record, stride
+
+
+def _surrogate_stage(series, raw, stride, tau, tau_e, theiler, dimension, noise_reduction,
+                     config: AnalysisConfig, warnings: list):  # fmt: skip
+    """The surrogate test on the first ``surrogate_max_samples`` of ``series`` (the record,
+    strided when it was), its predictor in m = ceil(D2) + 1; with noise reduction, on the
+    raw record's surrogates denoised like the data (issue 15)."""
+    segment = series[: config.surrogate_max_samples]
+    if segment.size < series.size:
+        warnings.append(
+            f"the surrogate test used the first {segment.size} of {series.size} samples"
+            + (f" (every {stride}th)" if stride > 1 else "")
+        )
+    d2 = dimension.value if dimension.value is not None else 2.0
+    m_pred = int(min(config.max_dim, max(2, math.ceil(d2) + 1)))
+    if noise_reduction is None:
+        return surrogate_test(
+            segment,
+            config.surrogate_statistic,
+            n_surrogates=config.n_surrogates,
+            seed=config.seed,
+            delay=tau_e,
+            dimension=m_pred,
+        )
+
+    def denoise(values):
+        return reduce_noise(values, config.denoise, theiler=theiler).cleaned
+
+    return denoised_surrogate_test(
+        raw[: config.surrogate_max_samples],
+        denoise,
+        dimension=m_pred,
+        delay=tau,
+        n_surrogates=config.n_surrogates,
+        seed=config.seed,
     )
 
 
