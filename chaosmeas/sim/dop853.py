@@ -455,6 +455,20 @@ SAFETY = 0.9
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+           y_stage, st):  # fmt: skip
+    """ks[st] <- f(t + c_st h, y + h sum_{s < st} a_st,s ks[s]): stage ``st`` of the
+    tableau (the step's stages and the dense output's extra ones alike)."""
+    for i in range(y.size):
+        acc = 0.0
+        for prior in range(st):
+            acc += DOP_A[st, prior] * ks[prior, i]
+        y_stage[i] = y[i] + h * acc
+    cos_t = math.cos(eta * (t + DOP_C[st] * h)) if eta != 0.0 else 0.0
+    phase_field(g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_stage, ks, st)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def attempt_step(
     g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
     first_stage, rtol, atol,
@@ -467,15 +481,8 @@ def attempt_step(
     """
     m = y.size
     for st in range(first_stage, DOP_STAGES):
-        for i in range(m):
-            acc = 0.0
-            for prior in range(st):
-                acc += DOP_A[st, prior] * ks[prior, i]
-            y_stage[i] = y[i] + h * acc
-        cos_t = math.cos(eta * (t + DOP_C[st] * h)) if eta != 0.0 else 0.0
-        phase_field(
-            g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_stage, ks, st
-        )
+        _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+               y_stage, st)  # fmt: skip
     err5 = 0.0
     err3 = 0.0
     for i in range(m):
@@ -521,15 +528,8 @@ def fill_dense(
         g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_new, ks, DOP_FSAL
     )
     for st in range(DOP_FSAL + 1, DOP_STAGES_DENSE):
-        for i in range(m):
-            acc = 0.0
-            for prior in range(st):
-                acc += DOP_A[st, prior] * ks[prior, i]
-            y_stage[i] = y[i] + h * acc
-        cos_t = math.cos(eta * (t + DOP_C[st] * h)) if eta != 0.0 else 0.0
-        phase_field(
-            g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_stage, ks, st
-        )
+        _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+               y_stage, st)  # fmt: skip
     for i in range(m):
         dy = y_new[i] - y[i]
         bspl = h * ks[0, i] - dy
