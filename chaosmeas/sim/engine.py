@@ -685,6 +685,16 @@ def _trajectory(
     )
 
 
+def model_tolerances(model: StickSlipModel, options: IntegratorOptions) -> Tolerances:
+    """The kernel's tolerances for ``model``: ``options`` with the step limited to an
+    eighth of a forcing period for a forced model, and the slowest period of its motion
+    for the stiffness guard (used by :func:`simulate` and the tangent driver alike)."""
+    h_max = options.h_max
+    if model.forced:
+        h_max = min(h_max, 2.0 * math.pi / model.eta / 8.0)
+    return kernel_tolerances(options, h_max, slowest_period(model))
+
+
 def simulate(
     model: StickSlipModel,
     y0,
@@ -730,10 +740,7 @@ def simulate(
     )
     log = _event_buffer(model.n_state, log_events)
     mdl: KernelModel = kernel_model(model)
-    h_max = options.h_max
-    if model.forced:
-        h_max = min(h_max, 2.0 * math.pi / model.eta / 8.0)
-    tol: Tolerances = kernel_tolerances(options, h_max, slowest_period(model))
+    tol = model_tolerances(model, options)
     counters = np.zeros(N_COUNTERS, dtype=np.int64)
     counters[C_SECTION_NEXT] = m_start
     method = scheme(options.method)

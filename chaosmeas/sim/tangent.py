@@ -63,9 +63,9 @@ from chaosmeas.sim.engine import (
     ERR_STIFF,
     ERR_UNDERFLOW,
     IntegratorOptions,
+    model_tolerances,
     partial_stick,
     simulate,
-    slowest_period,
 )
 from chaosmeas.sim.events import (
     first_slip_event,
@@ -86,7 +86,6 @@ from chaosmeas.sim.integrator import (
     attempt_step,
     dense_value,
     fill_dense,
-    kernel_tolerances,
     new_stepper,
     next_step_size,
 )
@@ -671,10 +670,7 @@ def tangent_run(
     if s_t.size and (s_t[0] <= t0 or s_t[-1] > t_end or np.any(np.diff(s_t) <= 0)):
         raise InputError("sample times must increase within (t0, t_end]")
     mdl = kernel_model(model)
-    h_max = options.h_max
-    if model.forced:
-        h_max = min(h_max, 2.0 * math.pi / model.eta / 8.0)
-    tol = kernel_tolerances(options, h_max, slowest_period(model))
+    tol = model_tolerances(model, options)
     modes = np.zeros(model.n_contacts, dtype=np.int64)
     y_start = y.copy()
     sums = np.zeros((s_t.size, model.n_state))
