@@ -318,17 +318,19 @@ def _reference_histogram(Y, order, radii, theiler, euclidean, table, base, shift
 
 
 @njit(cache=True)
-def _box_grid(x, delay, vectors, lo, eps, bs):
-    """The partners ``vectors`` (indices in time order) dealt into boxes of side ``eps`` on
-    (x_v, x_{v+T}), box indices modulo ``bs`` (a power of two): members[start[c]:start[c+1]]
-    are the partners in box c, in time order, and first[...] their x_v. O(len(vectors)
-    + bs^2): a partner subset costs its own size, not the record's."""
+def _box_grid(x, delay, vectors, n_vectors, lo, eps, bs):
+    """The partners ``vectors`` (indices in time order; empty: all ``n_vectors`` vectors)
+    dealt into boxes of side ``eps`` on (x_v, x_{v+T}), box indices modulo ``bs`` (a power
+    of two): members[start[c]:start[c+1]] are the partners in box c, in time order, and
+    first[...] their x_v. O(partners + bs^2): a subset costs its own size, not the
+    record's."""
     ib = bs - 1
-    n = vectors.size
+    whole = vectors.size == 0
+    n = n_vectors if whole else vectors.size
     start = np.zeros(bs * bs + 1, dtype=np.int64)
     cell = np.empty(n, dtype=np.int32)
     for s in range(n):
-        v = vectors[s]
+        v = s if whole else vectors[s]
         cx = int((x[v] - lo) / eps) & ib
         cy = int((x[v + delay] - lo) / eps) & ib
         c = cx * bs + cy
@@ -341,8 +343,9 @@ def _box_grid(x, delay, vectors, lo, eps, bs):
     first = np.empty(max(n, 1))
     for s in range(n):
         c = cell[s]
-        members[fill[c]] = vectors[s]
-        first[fill[c]] = x[vectors[s]]
+        v = s if whole else vectors[s]
+        members[fill[c]] = v
+        first[fill[c]] = x[v]
         fill[c] += 1
     return start, members, first
 
@@ -539,14 +542,13 @@ def _scan_walk(x, delay, max_m, n_vectors, i, theiler, euclidean, radii, r_top, 
 class _FixedMassData(NamedTuple):
     """The arrays a fixed-mass sum reads: the series, its sorted first coordinate, the
     reference points in drawing order (``refs``) and each vector's place in that order
-    (``rank``), every vector index in time order (``every``), the radii, the radii the box
-    grids are sided with, and the blocks of radii [lows[c], highs[c])."""
+    (``rank``), the radii, the radii the box grids are sided with, and the blocks of radii
+    [lows[c], highs[c])."""
 
     x: np.ndarray
     sorted_first: np.ndarray
     refs: np.ndarray
     rank: np.ndarray
-    every: np.ndarray
     radii: np.ndarray
     grid_radii: np.ndarray
     lows: np.ndarray
@@ -599,7 +601,6 @@ def _fixed_mass(data, rules, out):
     first ``limit`` vectors of the drawing order only (a random subset, at least
     ``min_partners``), so that each later reference point costs ~``ref_visits``."""
     x, sorted_first, refs, rank = data.x, data.sorted_first, data.refs, data.rank
-    every = data.every
     radii, grid_radii, lows, highs = data.radii, data.grid_radii, data.lows, data.highs
     delay, max_m, n_vectors, theiler = rules.delay, rules.max_m, rules.n_vectors, rules.theiler
     euclidean, lo, bs = rules.euclidean, rules.lo, rules.bs
@@ -642,12 +643,12 @@ def _fixed_mass(data, rules, out):
                 if per_ref > ref_visits:
                     limit = min(limit, max(min_partners, int(n_vectors * ref_visits / per_ref)))
                 if limit >= n_vectors:
-                    partners_now = every
+                    partners_now = np.empty(0, dtype=np.int64)  # every vector
                 elif 16 * limit < n_vectors:
                     partners_now = np.sort(refs[:limit])  # a small subset: sort it
                 else:
                     partners_now = _in_subset(rank, limit)  # a large one: filter in order
-                start, members, first = _box_grid(x, delay, partners_now, lo, eps, bs)
+                start, members, first = _box_grid(x, delay, partners_now, n_vectors, lo, eps, bs)
                 gridded = True
             if a >= floor:
                 # above any scaling region (C_M already large at the block's smallest
@@ -1069,8 +1070,7 @@ def fixed_mass_correlation_sum(
 
     rank = np.empty(n_vectors, dtype=np.int64)
     rank[refs] = np.arange(n_vectors)
-    every = np.arange(n_vectors, dtype=np.int64)
-    data = _FixedMassData(x, sorted_first, refs, rank, every, radii, grid_radii, lows, highs)
+    data = _FixedMassData(x, sorted_first, refs, rank, radii, grid_radii, lows, highs)
     ref_visits = float(max_visits) / float(min_references)
     rules = _FixedMassRules(
         int(delay), max_m, int(n_vectors), int(theiler), euclidean, lo, bs, int(target_pairs),
