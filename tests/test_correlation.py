@@ -13,6 +13,7 @@ from chaosmeas.analysis.correlation import (
     correlation_sum,
     default_radii,
     fixed_mass_correlation_sum,
+    reference_order,
 )
 from chaosmeas.errors import InputError
 
@@ -254,3 +255,53 @@ def test_fixed_mass_reaches_the_target_with_few_references_at_large_radii():
     assert np.all(np.diff(fm.references) <= 0)
     assert fm.references[-1] < fm.references[0]
     assert np.all(fm.support[-1][fm.references < fm.n_vectors] >= 2000)
+
+
+def test_stratified_reference_points_cover_the_attractor_evenly():
+    # the first reference points are a systematic sample along a space-filling curve: the
+    # octiles of x_i hold their share of the first 256 to within the rounding (chi^2 of
+    # the shares below 1.5, measured 0.2-1.2), where random draws scatter as chi^2 with
+    # 7 degrees of freedom (measured 2.8-10.8 on the same pools)
+    x = _henon(5000, seed=6)
+    n = x.size - 2
+    edges = np.quantile(x[:n], np.linspace(0, 1, 9))
+
+    def chi2(refs):
+        shares = np.histogram(x[refs[:256]], edges)[0]
+        return float(np.sum((shares - 32.0) ** 2 / 32.0))
+
+    spread = {"random": [], "stratified": []}
+    for seed in range(5):
+        pool = np.random.default_rng(seed).permutation(n).astype(np.int64)
+        for order in spread:
+            refs = reference_order(x, 1, pool, order, 3)
+            assert np.array_equal(np.sort(refs), np.arange(n))  # a permutation
+            spread[order].append(chi2(refs))
+    assert max(spread["stratified"]) < 1.5
+    assert np.mean(spread["random"]) > 2.5
+    with pytest.raises(InputError, match="order"):
+        reference_order(x, 1, pool, "sorted")
+
+
+def test_stratified_reference_points_shrink_the_error_at_large_radii():
+    # where C is large its error is the scatter of the reference points' own C between
+    # denser and sparser parts of the attractor, which stratified sampling removes: over
+    # the same 16 seeds and 64 reference points the rms error of C falls well below the
+    # random draw's (measured: 0.022 against 0.056); that it stays unbiased within its
+    # errors, the z-score tests above check (they run with the default, stratified, order)
+    x = _henon(6000, seed=7)
+    radii = np.geomspace(0.05, 1.0, 8)
+    exact = correlation_sum(x, range(1, 5), 1, radii=radii, theiler=2)
+    rms = {}
+    for order in ("random", "stratified"):
+        runs = [
+            fixed_mass_correlation_sum(
+                x, range(1, 5), 1, radii=radii, theiler=2, target_pairs=50, min_references=64,
+                seed=seed, order=order,
+            )
+            for seed in range(16)
+        ]  # fmt: skip
+        assert all(np.all(fm.references == 64) for fm in runs)
+        deviation = np.array([fm.C / exact.C - 1 for fm in runs])
+        rms[order] = float(np.sqrt(np.mean(deviation**2)))
+    assert rms["stratified"] < 0.6 * rms["random"]

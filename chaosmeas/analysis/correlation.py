@@ -122,6 +122,10 @@ REFERENCE_COST = 100
 
 # reference points whose cost decides a fixed-mass block's partner subset
 PROBE_REFERENCES = 5
+# delay coordinates of the space-filling curve the reference points are stratified along
+ORDER_COORDINATES = 3
+# reference points stratified: more than any block uses (the rest follow at random)
+STRATIFIED_REFERENCES = 1 << 16
 
 # m = 1 counts: scan the sorted run of values closer than a block's largest radius when it
 # holds at most this many values per radius of the block (else binary searches)
@@ -548,6 +552,7 @@ class _FixedMassData(NamedTuple):
     x: np.ndarray
     sorted_first: np.ndarray
     refs: np.ndarray
+    pool: np.ndarray
     rank: np.ndarray
     radii: np.ndarray
     grid_radii: np.ndarray
@@ -601,6 +606,7 @@ def _fixed_mass(data, rules, out):
     first ``limit`` vectors of the drawing order only (a random subset, at least
     ``min_partners``), so that each later reference point costs ~``ref_visits``."""
     x, sorted_first, refs, rank = data.x, data.sorted_first, data.refs, data.rank
+    pool = data.pool
     radii, grid_radii, lows, highs = data.radii, data.grid_radii, data.lows, data.highs
     delay, max_m, n_vectors, theiler = rules.delay, rules.max_m, rules.n_vectors, rules.theiler
     euclidean, lo, bs = rules.euclidean, rules.lo, rules.bs
@@ -645,7 +651,7 @@ def _fixed_mass(data, rules, out):
                 if limit >= n_vectors:
                     partners_now = np.empty(0, dtype=np.int64)  # every vector
                 elif 16 * limit < n_vectors:
-                    partners_now = np.sort(refs[:limit])  # a small subset: sort it
+                    partners_now = np.sort(pool[:limit])  # a small subset: sort it
                 else:
                     partners_now = _in_subset(rank, limit)  # a large one: filter in order
                 start, members, first = _box_grid(x, delay, partners_now, n_vectors, lo, eps, bs)
@@ -972,6 +978,65 @@ def correlation_sum(
     )
 
 
+def _spread_bits(v: np.ndarray, every: int) -> np.ndarray:
+    """Bits of ``v`` (uint64 below 2^(64/every)) moved to every ``every``-th bit place."""
+    out = np.zeros_like(v)
+    for bit in range(64 // every):
+        out |= ((v >> np.uint64(bit)) & np.uint64(1)) << np.uint64(bit * every)
+    return out
+
+
+def _bit_reversed(v: np.ndarray, bits: int) -> np.ndarray:
+    """``v`` (uint64 below 2^bits) with its lowest ``bits`` bits in reverse order."""
+    out = np.zeros_like(v)
+    for bit in range(bits):
+        out |= ((v >> np.uint64(bit)) & np.uint64(1)) << np.uint64(bits - 1 - bit)
+    return out
+
+
+def reference_order(
+    x: np.ndarray,
+    delay: int,
+    pool: np.ndarray,
+    order: str = "stratified",
+    coordinates: int = ORDER_COORDINATES,
+) -> np.ndarray:
+    """The order reference points are drawn in, from ``pool`` (a random permutation of the
+    delay vectors, which also gives the partner subsets).
+
+    ``"random"``: ``pool`` itself. ``"stratified"``: its first ``STRATIFIED_REFERENCES``
+    vectors are reordered by systematic sampling along a space-filling (Morton) curve
+    through their first ``coordinates`` delay coordinates, the rest follow in pool order.
+    Any first K reference points are then spread over the attractor in proportion to its
+    measure: the scatter of the reference points' own C between regions of different
+    density drops out of the estimate's variance (stratified sampling, Cochran, Sampling
+    Techniques, 3rd ed., ch. 8), which at large radii is most of it. The vectors sorted
+    by their curve key are taken in bit-reversed order of their rank (van der Corput)
+    after a random cyclic shift, so that the first 2^j form a systematic sample of
+    stride S / 2^j with a random start and each vector of the random subset is equally
+    likely to come early: the estimate stays unbiased, and the reference points' scatter
+    (``CorrelationSum.errors``) now overstates its error a little.
+    """
+    if order == "random":
+        return pool
+    if order != "stratified":
+        raise InputError(f"order must be 'random' or 'stratified', not {order!r}")
+    head = pool[: min(pool.size, STRATIFIED_REFERENCES)]
+    levels = 64 // coordinates
+    lo, span = float(x.min()), float(np.ptp(x))
+    scale = (2.0**levels - 1.0) / span if span > 0 else 0.0
+    key = np.zeros(head.size, dtype=np.uint64)
+    for k in range(coordinates):
+        q = ((x[head + k * delay] - lo) * scale).astype(np.uint64)
+        key |= _spread_bits(q, coordinates) << np.uint64(k)
+    by_key = head[np.argsort(key, kind="stable")]
+    bits = max(1, int(np.ceil(np.log2(head.size))))
+    shift = int(pool[-1]) % head.size  # a random start (pool is a random permutation)
+    place = (np.arange(head.size, dtype=np.uint64) + np.uint64(shift)) % np.uint64(head.size)
+    stratified = by_key[np.argsort(_bit_reversed(place, bits), kind="stable")]
+    return np.concatenate([stratified, pool[head.size :]])
+
+
 def fixed_mass_correlation_sum(
     x,
     dimensions: Iterable[int] | int,
@@ -988,6 +1053,7 @@ def fixed_mass_correlation_sum(
     block: int = 8,
     seed: int | None = None,
     progress: Callable[[float], None] | None = None,
+    order: str = "stratified",
 ) -> CorrelationSum:
     """Correlation sums over the whole record at a cost set by the statistics wanted.
 
@@ -1056,7 +1122,8 @@ def fixed_mass_correlation_sum(
     grid_floor = max(float(np.ptp(x)) * 2.0**-40, np.finfo(float).tiny)
     sorted_first = np.sort(x[:n_vectors])
     rng = np.random.default_rng(seed)
-    refs = rng.permutation(n_vectors).astype(np.int64)
+    pool = rng.permutation(n_vectors).astype(np.int64)
+    refs = reference_order(x, delay, pool, order, min(ORDER_COORDINATES, max_m))
     edges = np.unique(np.r_[np.arange(0, radii.size, int(block)), radii.size]).astype(np.int64)
     lows, highs = edges[:-1], edges[1:]
     shape = (max_m, radii.size)
@@ -1069,8 +1136,8 @@ def fixed_mass_correlation_sum(
     grid_radii = np.maximum(radii, grid_floor)
 
     rank = np.empty(n_vectors, dtype=np.int64)
-    rank[refs] = np.arange(n_vectors)
-    data = _FixedMassData(x, sorted_first, refs, rank, radii, grid_radii, lows, highs)
+    rank[pool] = np.arange(n_vectors)
+    data = _FixedMassData(x, sorted_first, refs, pool, rank, radii, grid_radii, lows, highs)
     ref_visits = float(max_visits) / float(min_references)
     rules = _FixedMassRules(
         int(delay), max_m, int(n_vectors), int(theiler), euclidean, lo, bs, int(target_pairs),
