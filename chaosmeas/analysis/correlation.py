@@ -1059,8 +1059,9 @@ def fixed_mass_correlation_sum(
 
     TISEAN ``d2``'s strategy (Hegger, Kantz & Schreiber 1999; Grassberger 1990): every
     delay vector outside the Theiler window is a partner, but reference points (drawn in
-    one random order) are added per block of ``block`` radii only until the top dimension
-    has ``target_pairs`` pairs at the block's smallest radius and at least
+    one order, ``order``: stratified over the attractor by default, see
+    :func:`reference_order`, or ``"random"``) are added per block of ``block`` radii only
+    until the top dimension has ``target_pairs`` pairs at the block's smallest radius and at least
     ``min_references`` were used (all radii of a block share their reference points, so
     the local slopes between them are smooth; a per-radius stop, tried, made them ragged
     enough to lose scaling regions of the labelled set). A block's partners are found by
