@@ -31,11 +31,20 @@ def _import_probe(directory, name):
     return module
 
 
+def _in_tree_cache(monkeypatch) -> None:
+    """numba's in-tree cache next to the source, whatever NUMBA_CACHE_DIR the environment
+    set (numba reads it once, at import, into its config)."""
+    from numba.core import config
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(config, "CACHE_DIR", "")
+
+
 def test_an_empty_cache_is_seen_and_a_filled_one_is_not(tmp_path, monkeypatch):
     """A kernel in a fresh directory (its __pycache__ empty) needs compiling; after one call
     it does not, and a new process's dispatcher of the same source finds the cache."""
     # numba's in-tree cache next to the source, not a NUMBA_CACHE_DIR of the environment
-    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    _in_tree_cache(monkeypatch)
     (tmp_path / "first_run_probe.py").write_text(PROBE)
     module = _import_probe(tmp_path, "first_run_probe")
     if getattr(module.probe, "_cache", None) is None:
@@ -52,7 +61,7 @@ def test_with_arguments_only_their_signature_counts(tmp_path, monkeypatch):
     """A kernel cached for float arguments still needs compiling for int ones (the engine's
     kernel is specialised per scene by the type of partial_stick), in this process and
     from the on-disk cache of another."""
-    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    _in_tree_cache(monkeypatch)
     (tmp_path / "signature_probe.py").write_text(PROBE)
     module = _import_probe(tmp_path, "signature_probe")
     if getattr(module.probe, "_cache", None) is None:
@@ -93,7 +102,7 @@ def test_a_changed_callee_module_is_not_run_from_a_stale_cache(tmp_path, monkeyp
     drops the kernel's cache then, so the kernel sees the new callee."""
     import sys
 
-    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    _in_tree_cache(monkeypatch)
     monkeypatch.syspath_prepend(str(tmp_path))
     callee, caller = "stale_probe_callee", "stale_probe_caller"
     (tmp_path / f"{caller}.py").write_text(CALLER.format(callee=callee))
