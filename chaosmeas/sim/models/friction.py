@@ -145,37 +145,24 @@ def mu_slip_bounds(code, params, lo, hi):
     return m1, m2
 
 
-@njit(cache=True, error_model="numpy")
-def _mu(code, params, v_r):
-    """mu(v_r) of the law; mu0 (the static coefficient) at v_r == 0."""
-    if v_r == 0.0:
-        return params[0]
-    return mu_slip(code, params, abs(v_r))
-
-
-@njit(cache=True, error_model="numpy")
-def _dmu(code, params, v_r):
-    """d mu / d v_r for v_r != 0 (the law is even in v_r, so the sign of v_r enters)."""
-    if v_r > 0.0:
-        return dmu_slip(code, params, v_r)
-    if v_r < 0.0:
-        return -dmu_slip(code, params, -v_r)
-    return np.nan
-
-
 def friction_coefficient(law: FrictionLaw, v_r: float | np.ndarray) -> float | np.ndarray:
-    """mu(v_r) of figure 3 (mu0 where v_r == 0); accepts scalars or arrays."""
+    """mu(v_r) of figure 3 (mu0 where v_r == 0); accepts scalars or arrays.
+
+    Evaluated by numpy with the Python body of the compiled :func:`mu_slip`: the same
+    formula, and no kernel to load (or compile on a first run) for a value the model
+    builder and the plots need once."""
     v = np.asarray(v_r, dtype=np.float64)
-    params = law.params
-    out = np.vectorize(lambda x: _mu(law.code, params, x), otypes=[np.float64])(v)
+    slip = np.broadcast_to(mu_slip.py_func(law.code, law.params, np.abs(v)), v.shape)
+    out = np.where(v == 0.0, law.params[0], slip)
     return float(out) if out.ndim == 0 else out
 
 
 def friction_derivative(law: FrictionLaw, v_r: float | np.ndarray) -> float | np.ndarray:
-    """d mu / d v_r for v_r != 0 (nan at v_r == 0, where mu is not differentiable)."""
+    """d mu / d v_r for v_r != 0 (nan at v_r == 0, where mu is not differentiable); the
+    law is even in v_r, so the sign of v_r enters (numpy, as :func:`friction_coefficient`)."""
     v = np.asarray(v_r, dtype=np.float64)
-    params = law.params
-    out = np.vectorize(lambda x: _dmu(law.code, params, x), otypes=[np.float64])(v)
+    slope = np.broadcast_to(dmu_slip.py_func(law.code, law.params, np.abs(v)), v.shape)
+    out = np.where(v == 0.0, np.nan, np.sign(v) * slope)
     return float(out) if out.ndim == 0 else out
 
 
