@@ -36,3 +36,22 @@ def test_help_imports_no_heavy_package(argv):
     loaded = run.stdout.strip().splitlines()[-1]
     assert loaded == "LOADED:", (argv, loaded)
     assert "usage: chaosmeas" in run.stdout
+
+
+def test_a_command_imports_its_own_module_only():
+    """``chaosmeas simulate ...`` builds the parser of simulate alone: the other command
+    modules (and what they import, map's settings) stay unloaded."""
+    code = (
+        "import sys\n"
+        "from chaosmeas.cli import build_parser\n"
+        "build_parser(['simulate', '--help-not-parsed'])\n"
+        "print(sorted(m for m in sys.modules if m.startswith('chaosmeas.cli.')))\n"
+        "print('chaosmeas.scale.maps' in sys.modules)\n"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    )
+    modules, heavy = run.stdout.strip().splitlines()
+    assert modules == "['chaosmeas.cli.arguments', 'chaosmeas.cli.simulate']"
+    assert heavy == "False"
