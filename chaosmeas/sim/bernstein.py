@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-from chaosmeas.sim.compiled import COMPILED_ONLY
+from chaosmeas.sim.compiled import COMPILED_ONLY, INLINED_ONLY
 from chaosmeas.sim.events import first_slip_event, illinois_trial, illinois_update
 from chaosmeas.sim.integrator import DOP853, DP54
 
@@ -270,7 +270,7 @@ def slip_events(scheme, g, w_belt, rc, modes, armed, armed_next, touch_tol, even
     raise NotImplementedError("compiled code only")
 
 
-@overload(slip_events, inline="always")
+@overload(slip_events, inline="always", jit_options=INLINED_ONLY)
 def _slip_events(scheme, g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol_theta, work):
     tag = getattr(scheme, "instance_class", None)
     if tag is DP54:

@@ -48,6 +48,21 @@ COMPILED_ONLY = {
 }
 
 
+#: numba options (``jit_options``) of an ``@overload(..., inline="always")`` implementation.
+#: numba compiles such an implementation in full once (typing, lowering, LLVM, the CPython
+#: wrapper) only to learn its signature, then types it again and inlines its IR into the
+#: caller: the compiled code itself is never run nor cached. Without the wrappers and
+#: without LLVM optimisation (``_dbg_optnone``, which numba passes on to no callee) that
+#: discarded compile is cheap: a first ``simulate model_a`` 30.2 -> 27.4 s CPU (mean of two
+#: fresh-cache runs each, same session), model A's periods/s unchanged (48,700 -> 49,000).
+INLINED_ONLY = {
+    "error_model": "numpy",
+    "no_cpython_wrapper": True,
+    "no_cfunc_wrapper": True,
+    "_dbg_optnone": True,
+}
+
+
 def needs_compilation(kernel, args: tuple | None = None) -> bool:
     """True when ``kernel`` (a numba dispatcher) will be compiled on its next call: it has
     no compiled signature in this process and its on-disk cache holds no entry for the
@@ -148,6 +163,7 @@ def announce_compilation(*kernels, stream: TextIO | None = None) -> bool:
 
 __all__ = [
     "COMPILED_ONLY",
+    "INLINED_ONLY",
     "announce_compilation",
     "needs_compilation",
     "refresh_if_sources_changed",

@@ -30,7 +30,7 @@ from numba.extending import overload
 
 from chaosmeas.errors import InputError
 from chaosmeas.sim import dop853
-from chaosmeas.sim.compiled import COMPILED_ONLY
+from chaosmeas.sim.compiled import COMPILED_ONLY, INLINED_ONLY
 from chaosmeas.sim.dynamics import phase_field
 
 # Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, II.5)
@@ -342,7 +342,7 @@ def accept_dense(
     raise NotImplementedError("compiled code only")
 
 
-@overload(step_workspace, inline="always")
+@overload(step_workspace, inline="always", jit_options=INLINED_ONLY)
 def _step_workspace(scheme, m):
     if _tag(scheme) is DP54:
         return lambda scheme, m: new_stepper(m)
@@ -356,7 +356,7 @@ def _step_workspace(scheme, m):
     return None
 
 
-@overload(try_step, inline="always")
+@overload(try_step, inline="always", jit_options=INLINED_ONLY)
 def _try_step(
     scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
     y_stage, y_new, first_stage, rtol, atol,
@@ -377,7 +377,7 @@ def _try_step(
     return impl
 
 
-@overload(step_size, inline="always")
+@overload(step_size, inline="always", jit_options=INLINED_ONLY)
 def _step_size(scheme, err, h, facold, rejected):
     if _tag(scheme) is DP54:
         return lambda scheme, err, h, facold, rejected: next_step_size(err, h, facold)
@@ -386,7 +386,7 @@ def _step_size(scheme, err, h, facold, rejected):
     return None
 
 
-@overload(accept_dense, inline="always")
+@overload(accept_dense, inline="always", jit_options=INLINED_ONLY)
 def _accept_dense(
     scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
     y_stage, y_new, rc,
