@@ -53,8 +53,12 @@ COMPILED_ONLY = {
 #: wrapper) only to learn its signature, then types it again and inlines its IR into the
 #: caller: the compiled code itself is never run nor cached. Without the wrappers and
 #: without LLVM optimisation (``_dbg_optnone``, which numba passes on to no callee) that
-#: discarded compile is cheap: a first ``simulate model_a`` 30.2 -> 27.4 s CPU (mean of two
-#: fresh-cache runs each, same session), model A's periods/s unchanged (48,700 -> 49,000).
+#: discarded compile is cheaper, but only by 0.4 s of a first ``simulate model_a``'s 27 s
+#: (benchmarks/compile_profile.py, the implementations' exclusive CPU s 2.10 -> 1.70):
+#: most of their cost is numba's typing, done twice. Selecting the method by a branch
+#: numba prunes before typing, as ``partial_stick`` in :func:`chaosmeas.sim.engine.integrate`,
+#: with no overload at all, took a first run from 30 to 23 s CPU in an experiment (DP5(4)'s
+#: functions called directly from the driver, model A's periods/s unchanged).
 INLINED_ONLY = {
     "error_model": "numpy",
     "no_cpython_wrapper": True,
