@@ -224,6 +224,27 @@ def poly_slip_event(work, rows, lowest, armed, touch_tol, event_tol_theta):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def clear_of_touch(work, rows, touch_tol):
+    """True if the nested form q in work[rows] stays above ``touch_tol`` on [0, 1], by a
+    bound cheaper than the Bernstein coefficients (it decides most steps):
+
+        q(theta) = q0 + theta q1 + theta (1 - theta) Q(theta),
+        Q(theta) = q2 + theta (q3 + (1 - theta) (q4 + ...)),
+
+    where q0 + theta q1 >= min(q0, q0 + q1) (the values at the ends), theta (1 - theta)
+    <= 1/4 and, every factor theta and 1 - theta being in [0, 1], |Q| <= sum_r>=2 |q_r|.
+    A margin of 16 units of round-off of the sums keeps the test one-sided."""
+    tail = 0.0
+    for r in range(2, rows):
+        tail += abs(work[rows, r])
+    q0 = work[rows, 0]
+    q1 = work[rows, 1]
+    lowest = min(q0, q0 + q1) - 0.25 * tail
+    margin = 16.0 * 2.220446049250313e-16 * (abs(q0) + abs(q1) + tail)
+    return lowest - margin > touch_tol
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def first_slip_event_poly(
     g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol_theta, work
 ):
@@ -245,6 +266,9 @@ def first_slip_event_poly(
                 acc += g[j, l] * rc[r, 2 * l + 1]
             work[rows, r] = sj * acc
         work[rows, 0] -= sj * w_belt
+        if clear_of_touch(work, rows, touch_tol):
+            armed_next[j] = 1
+            continue
         nested_to_bernstein(work, rows, rows + 1, rows)
         lowest = work[rows + 1, 0]
         for i in range(1, rows):

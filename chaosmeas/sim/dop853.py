@@ -9,7 +9,8 @@ DOP853,
     err = |h| E5^2 / sqrt(m (E5^2 + 0.01 E3^2)),   E_q^2 = sum_i (sum_s e_q,s k_s,i / sc_i)^2,
 
 with sc_i = atol + rtol max(|y_i|, |y_new,i|); the step-size control of DOP853 (err^(1/8),
-safety 0.9, h growing at most 6x and shrinking at most 3x per step, beta = 0); and on an
+safety 0.9, h growing at most 6x and shrinking at most 3x per step, beta = 0) limited by
+Gustafsson's predictive controller (:func:`next_step_size`); and on an
 accepted step the 7th-order dense output (the last stage f(t + h, y_new), which is also the
 next step's first, and three extra stages), stored in the nested form of Hairer's CONTD8
 
@@ -19,8 +20,9 @@ next step's first, and three extra stages), stored in the nested form of Hairer'
 the same pattern as the 4th-order form of DP5(4) (:mod:`chaosmeas.sim.integrator`) with
 three more rows, so one :func:`~chaosmeas.sim.integrator.dense_value` evaluates both.
 
-The functions take the arrays one by one, like DP5(4)'s, for the reason given in
-:func:`chaosmeas.sim.integrator.attempt_step`.
+The forcing cos(eta t) of the stages is cos(eta t + eta c h) from one cosine and sine of
+eta t per step (:func:`shifted_cos`). The functions take the arrays one by one, like
+DP5(4)'s, for the reason given in :func:`chaosmeas.sim.integrator.attempt_step`.
 """
 
 from __future__ import annotations
@@ -448,23 +450,58 @@ DOP_D = np.array(
 
 DOP_B = DOP_A[DOP_FSAL, :DOP_STAGES].copy()
 
+# the stages that the solution and the error estimates (DOP_USED) and the dense output
+# (DOP_USED_DENSE) weigh: stages 1..4 enter only the next few stages. The sums run over
+# these only, in the same order, so they have the full sums' values (a term 0 * k adds
+# nothing): 8 of 12 products per entry for y_new and each error, 12 of 16 per dense row
+DOP_USED = np.flatnonzero(DOP_B)
+DOP_USED_DENSE = np.flatnonzero(np.any(DOP_D != 0.0, axis=0))
+
 # step-size control of DOP853: fac1 = 0.333, fac2 = 6.0, safe = 0.9, beta = 0
 FAC_SHRINK = 1.0 / 0.333  # h_new >= h / FAC_SHRINK after an accepted step
 FAC_GROW = 1.0 / 6.0  # h_new <= h / FAC_GROW
 SAFETY = 0.9
 
+# cos and sin of an angle |x| <= SHIFT_MAX by their Taylor series to x^18 and x^19:
+# the first omitted terms are below 0.8^20 / 20! < 5e-21 and 0.8^21 / 21! < 2e-22
+SHIFT_MAX = 0.8
+_COS_TAYLOR = np.array([(-1.0) ** j / math.factorial(2 * j) for j in range(10)])
+_SIN_TAYLOR = np.array([(-1.0) ** j / math.factorial(2 * j + 1) for j in range(10)])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def shifted_cos(cos_a, sin_a, a, x):
+    """cos(a + x) from cos a and sin a (the step's start) for the shift x = eta c h of a
+    stage: cos a cos x - sin a sin x with the short series above for |x| <= SHIFT_MAX
+    (every stage of a forced model, whose step is at most an eighth of the forcing
+    period: |x| <= pi / 4); math.cos(a + x) for larger shifts. A step then takes one libm
+    cosine and sine instead of a cosine per stage (model A, one attempted step: 446 ->
+    411 ns), and the stage times lose nothing to the rounding of t + c h, which the
+    former cos(eta (t + c h)) took at |t| ~ 1e5 (about 1e-11; here 2e-16 against the
+    exact value, checked with mpmath)."""
+    if abs(x) > SHIFT_MAX:
+        return math.cos(a + x)
+    x2 = x * x
+    c = _COS_TAYLOR[9]
+    sn = _SIN_TAYLOR[9]
+    for j in range(8, -1, -1):
+        c = c * x2 + _COS_TAYLOR[j]
+        sn = sn * x2 + _SIN_TAYLOR[j]
+    return cos_a * c - sin_a * (sn * x)
+
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-           y_stage, st):  # fmt: skip
+           y_stage, st, cos_a, sin_a):  # fmt: skip
     """ks[st] <- f(t + c_st h, y + h sum_{s < st} a_st,s ks[s]): stage ``st`` of the
-    tableau (the step's stages and the dense output's extra ones alike)."""
+    tableau (the step's stages and the dense output's extra ones alike); cos_a, sin_a:
+    cos and sin of eta t (:func:`shifted_cos`)."""
     for i in range(y.size):
         acc = 0.0
         for prior in range(st):
             acc += DOP_A[st, prior] * ks[prior, i]
         y_stage[i] = y[i] + h * acc
-    cos_t = math.cos(eta * (t + DOP_C[st] * h)) if eta != 0.0 else 0.0
+    cos_t = shifted_cos(cos_a, sin_a, eta * t, eta * (DOP_C[st] * h)) if eta != 0.0 else 0.0
     phase_field(g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_stage, ks, st)
 
 
@@ -480,16 +517,18 @@ def attempt_step(
     y_new = y + h sum_s b_s k_s. Returns the scaled error norm of DOP853 (module docstring).
     """
     m = y.size
+    cos_a = math.cos(eta * t)
+    sin_a = math.sin(eta * t)
     for st in range(first_stage, DOP_STAGES):
         _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-               y_stage, st)  # fmt: skip
+               y_stage, st, cos_a, sin_a)  # fmt: skip
     err5 = 0.0
     err3 = 0.0
     for i in range(m):
         acc = 0.0
         e5 = 0.0
         e3 = 0.0
-        for s in range(DOP_STAGES):
+        for s in DOP_USED:
             acc += DOP_B[s] * ks[s, i]
             e5 += DOP_E5[s] * ks[s, i]
             e3 += DOP_E3[s] * ks[s, i]
@@ -503,14 +542,31 @@ def attempt_step(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def next_step_size(err, h, rejected):
+def next_step_size(err, h, rejected, err_acc=1.0, h_acc=0.0):
     """Step-size control of DOP853 (module docstring): the next h after an accepted step
     (err <= 1) or the retry after a rejected one; as in DOP853, a step accepted right after
-    a rejection (``rejected``) does not let h grow."""
-    fac11 = err**0.125 if err > 0.0 else 0.0
+    a rejection (``rejected``) does not let h grow.
+
+    With the previous accepted step h_acc and its error err_acc (h_acc = 0: none), the
+    next h is also limited by Gustafsson's predictive controller (Gustafsson 1994, ACM
+    TOMS 20, 496; Hairer & Wanner, *Solving ODEs II*, sec. IV.8, as in RADAU5),
+
+        h_new <= safe h (h / h_acc) (1 / err)^(1/8) (err_acc / err)^(1/8),
+
+    which extrapolates a trend of shrinking steps: approaching a stick the steps of model A
+    shrink by about 0.85 each, which the standard control follows one rejection behind, so
+    that nearly every other attempt there was rejected (4.9 rejections per forcing period
+    of 17.4 attempts at rtol 1e-10; 1.4 of 14.1 with the limit). The limit never lets h
+    grow more than the standard control does."""
+    fac11 = math.sqrt(math.sqrt(math.sqrt(err)))  # err^(1/8), cheaper than pow
     if err > 1.0:
         return h / min(FAC_SHRINK, fac11 / SAFETY)
-    h_new = h / max(FAC_GROW, min(FAC_SHRINK, fac11 / SAFETY))
+    fac = max(FAC_GROW, min(FAC_SHRINK, fac11 / SAFETY))
+    if h_acc > 0.0:
+        e = max(err, 1e-4)
+        fac_pred = (h_acc / h) * math.sqrt(math.sqrt(math.sqrt(e * e / err_acc))) / SAFETY
+        fac = max(fac, min(FAC_SHRINK, fac_pred))
+    h_new = h / fac
     return min(h_new, h) if rejected else h_new
 
 
@@ -523,13 +579,15 @@ def fill_dense(
     y_new: evaluates the last stage f(t + h, y_new) into ks[DOP_FSAL] (the next step's
     first) and the three extra stages 13..15."""
     m = y.size
-    cos_t = math.cos(eta * (t + h)) if eta != 0.0 else 0.0
+    cos_a = math.cos(eta * t)
+    sin_a = math.sin(eta * t)
+    cos_t = shifted_cos(cos_a, sin_a, eta * t, eta * h) if eta != 0.0 else 0.0
     phase_field(
         g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_new, ks, DOP_FSAL
     )
     for st in range(DOP_FSAL + 1, DOP_STAGES_DENSE):
         _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-               y_stage, st)  # fmt: skip
+               y_stage, st, cos_a, sin_a)  # fmt: skip
     for i in range(m):
         dy = y_new[i] - y[i]
         bspl = h * ks[0, i] - dy
@@ -539,6 +597,6 @@ def fill_dense(
         rc[3, i] = dy - h * ks[DOP_FSAL, i] - bspl
         for r in range(4):
             acc = 0.0
-            for s in range(DOP_STAGES_DENSE):
+            for s in DOP_USED_DENSE:
                 acc += DOP_D[r, s] * ks[s, i]
             rc[4 + r, i] = h * acc

@@ -119,6 +119,7 @@ CLOCK_T = 0  # model time
 CLOCK_H = 1  # next step size
 CLOCK_FACOLD = 2  # previous error (PI control)
 CLOCK_WINDOW = 3  # start of the current unit window of the chattering guard
+CLOCK_HACC = 4  # last accepted step (DOP853's predictive control; 0 after a switch)
 
 
 class Status(IntEnum):
@@ -385,7 +386,7 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
             counters[C_REJECTED] += 1
             rejected = True
             continue
-        h_next = step_size(method, err, h, clock[CLOCK_FACOLD], rejected)
+        h_next = step_size(method, err, h, clock[CLOCK_FACOLD], rejected, clock[CLOCK_HACC])
         if err > 1.0:
             clock[CLOCK_H] = h_next
             counters[C_REJECTED] += 1
@@ -436,6 +437,7 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
                 need_k1 = True
             clock[CLOCK_H] = h_next
             clock[CLOCK_FACOLD] = max(err, 1e-4)
+            clock[CLOCK_HACC] = h
             continue
 
         t_event = t + theta_event * h
@@ -448,6 +450,7 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
         clock[CLOCK_T] = t_event
         clock[CLOCK_H] = h_next
         clock[CLOCK_FACOLD] = max(err, 1e-4)
+        clock[CLOCK_HACC] = 0.0  # the step history belongs to the phase before the switch
         need_k1 = True
         _switch(mdl, t_event, y_event, contact, run, rec, log, work)
 
@@ -749,7 +752,7 @@ def simulate(
     run = RunState(
         y=y,
         modes=modes,
-        clock=np.array([t0, 1e-3, 1e-4, t0]),
+        clock=np.array([t0, 1e-3, 1e-4, t0, 0.0]),
         counters=counters,
         armed=np.zeros(k, dtype=np.int64),
     )

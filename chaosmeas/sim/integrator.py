@@ -327,9 +327,10 @@ def try_step(
     raise NotImplementedError("compiled code only")
 
 
-def step_size(scheme, err, h, facold, rejected):
-    """The next step size of ``scheme``'s control; ``rejected``: the attempt before this
-    one was rejected (compiled dispatch)."""
+def step_size(scheme, err, h, facold, rejected, h_acc):
+    """The next step size of ``scheme``'s control; facold: the error of the last accepted
+    step, h_acc its size (0: none, or the motion switched since), ``rejected``: the attempt
+    before this one was rejected (compiled dispatch; DP5(4) uses facold only)."""
     raise NotImplementedError("compiled code only")
 
 
@@ -378,11 +379,13 @@ def _try_step(
 
 
 @overload(step_size, inline="always")
-def _step_size(scheme, err, h, facold, rejected):
+def _step_size(scheme, err, h, facold, rejected, h_acc):
     if _tag(scheme) is DP54:
-        return lambda scheme, err, h, facold, rejected: next_step_size(err, h, facold)
+        return lambda scheme, err, h, facold, rejected, h_acc: next_step_size(err, h, facold)
     if _tag(scheme) is DOP853:
-        return lambda scheme, err, h, facold, rejected: dop853.next_step_size(err, h, rejected)
+        return lambda scheme, err, h, facold, rejected, h_acc: dop853.next_step_size(
+            err, h, rejected, facold, h_acc
+        )
     return None
 
 
