@@ -12,7 +12,7 @@ Prints and writes benchmarks/results/bench_sim.txt:
 The machine is shared: the load average is printed with the numbers. The chaosmeas tree
 measured is printed first (run from a checkout with PYTHONPATH=$PWD); ``--compare TREE``
 also times the engine of another checkout TREE (e.g. main) in a child process, in the same
-run, on the same 20,000 periods.
+run, on the same 20,000 periods, with each method.
 """
 
 from __future__ import annotations
@@ -150,7 +150,7 @@ from chaosmeas.sim.engine import IntegratorOptions, simulate
 from chaosmeas.sim.models.friction import PAPER_LAW_II
 from chaosmeas.sim.models.paper import model_a
 model = model_a(1.0, 10.0, 1.0, PAPER_LAW_II, u0=0.5, eta={eta})
-options = IntegratorOptions(rtol={rtol}, atol={atol})
+options = IntegratorOptions(rtol={rtol}, atol={atol}, method="{method}")
 period = 2 * math.pi / {eta}
 simulate(model, [0.0, 1.0], 5 * period, options=options, section_phase=0.0)
 best = math.inf
@@ -162,9 +162,12 @@ print(chaosmeas.__file__, best)
 """
 
 
-def other_tree_cpu(tree: str, n_periods: int) -> tuple[str, float]:
-    """(chaosmeas file, best CPU seconds of REPEATS runs) of the engine in checkout ``tree``."""
-    code = _COMPARE.format(eta=ETA, rtol=RTOL, atol=ATOL, repeats=REPEATS, n=n_periods)
+def other_tree_cpu(tree: str, n_periods: int, method: str = "DP54") -> tuple[str, float]:
+    """(chaosmeas file, best CPU seconds of REPEATS runs) of the engine in checkout ``tree``
+    with the integrator ``method``."""
+    code = _COMPARE.format(
+        eta=ETA, rtol=RTOL, atol=ATOL, repeats=REPEATS, n=n_periods, method=method
+    )
     tree = str(Path(tree).resolve())
     env = dict(os.environ, PYTHONPATH=tree)
     # run in tree: "python -c" puts the working directory first on sys.path
@@ -258,12 +261,14 @@ def main() -> int:
         say(f"         cpu per run: {' '.join(f'{c:.3f}' for c in method_cpu[name])} s")
     say("target : DOP853 >= 500x solve_ivp (issue 16)")
     if args.compare:
-        where, cpu = other_tree_cpu(args.compare, n_ours)
-        say(
-            f"other  : {where}: {n_ours} periods  best of {REPEATS}: cpu {cpu:.2f} s  -> "
-            f"{n_ours / cpu:,.0f} periods/s = {n_ours / cpu / theirs:,.0f}x solve_ivp; "
-            f"this tree / other = {ours * cpu / n_ours:.2f}"
-        )
+        for name in methods:
+            where, cpu = other_tree_cpu(args.compare, n_ours, name)
+            say(
+                f"other  : {where} {name:6s}: {n_ours} periods  best of {REPEATS}: cpu "
+                f"{cpu:.3f} s  -> {n_ours / cpu:,.0f} periods/s = "
+                f"{n_ours / cpu / theirs:,.0f}x solve_ivp; this tree is "
+                f"{cpu / min(method_cpu[name]):.2f}x faster"
+            )
 
     values = np.linspace(0.5, 3.0, 400)
     for backend in ("threads", "processes"):

@@ -13,11 +13,13 @@ from scipy.integrate import solve_ivp
 from chaosmeas.cli import main
 from chaosmeas.errors import InputError, SceneError
 from chaosmeas.sim.bernstein import (
+    clear_of_touch,
     first_slip_event_poly,
     nested_to_bernstein,
     nested_to_monomial,
     poly_scratch,
 )
+from chaosmeas.sim.dop853 import SHIFT_MAX, next_step_size, shifted_cos
 from chaosmeas.sim.dynamics import forces, kernel_model, stuck_mask
 from chaosmeas.sim.engine import IntegratorOptions, simulate
 from chaosmeas.sim.integrator import METHODS, dense_value
@@ -83,6 +85,53 @@ def test_degree_seven_first_crossing_agrees_with_brute_force(q):
     assert contact == 0
     assert theta <= grid[hits[0] + 1] + 1e-9
     assert _nested(q, np.array([theta]))[0] <= 1e-9 * max(1.0, np.abs(values).max())
+
+
+@settings(max_examples=300, deadline=None)
+@given(nested8, st.floats(0.0, 1.0))
+def test_the_clear_of_touch_bound_never_clears_a_step_that_comes_near(q, touch_tol):
+    """clear_of_touch (the cheap test before the Bernstein coefficients) is one-sided: a
+    step it clears stays above touch_tol everywhere (dense grid), and it clears the
+    steps far from the event (a constant 1 plus small higher rows)."""
+    work = poly_scratch(8)
+    work[8, :] = q
+    if clear_of_touch(work, 8, touch_tol):
+        assert _nested(q, np.linspace(0.0, 1.0, 20_001)).min() > touch_tol
+    work[8, :] = [1.0, -0.2, *(0.01 * np.array(q[2:]) / 10.0)]
+    assert clear_of_touch(work, 8, 0.5)
+
+
+def test_shifted_cos_is_the_cosine_of_the_stage_time():
+    rng = np.random.default_rng(3)
+    for a, x in zip(rng.uniform(0.0, 10.0, 2000), rng.uniform(-SHIFT_MAX, SHIFT_MAX, 2000)):
+        assert abs(shifted_cos(math.cos(a), math.sin(a), a, x) - math.cos(a + x)) < 2e-15
+    # beyond the series' range: the library cosine
+    assert shifted_cos(math.cos(1.0), math.sin(1.0), 1.0, 2.5) == math.cos(3.5)
+
+
+def test_predictive_control_follows_shrinking_steps():
+    """Without a history DOP853's control is Hairer's (beta = 0); after a step that
+    shrank with a growing error the predictive limit shrinks the next one further, and it
+    never lets a step grow beyond the standard control."""
+    assert next_step_size(0.5, 0.1, False) == pytest.approx(0.1 * 0.9 / 0.5**0.125)
+    standard = next_step_size(0.5, 0.1, False, 0.5, 0.0)
+    assert next_step_size(0.5, 0.1, False, 0.3, 0.12) < standard
+    # a falling error after growing steps: the standard control decides
+    assert next_step_size(0.01, 0.1, False, 0.5, 0.08) == next_step_size(0.01, 0.1, False)
+    assert next_step_size(0.5, 0.1, True, 0.5, 0.12) <= 0.1
+
+
+def test_dop853_rejects_few_steps_before_the_sticks_of_model_a():
+    """Approaching a stick the steps of model A shrink by ~0.85 each; Hairer's control
+    alone rejected 4.9 of 17.4 attempts per forcing period there (rtol 1e-10), the
+    predictive limit 1.4 of 14.1; the events are those of a tight DP5(4) run."""
+    model = model_a(1.0, 10.0, 1.0, PAPER_LAW_II, u0=0.5, eta=2.1625)
+    t_end = 200 * 2 * math.pi / 2.1625
+    run = simulate(model, [0.0, 1.0], t_end, options=IntegratorOptions(method="DOP853"))
+    assert run.n_rejected < 0.15 * run.n_steps
+    tight = simulate(model, [0.0, 1.0], t_end, options=IntegratorOptions(**TIGHT))
+    assert np.array_equal(run.events.mode_to, tight.events.mode_to)
+    assert np.allclose(run.events.t, tight.events.t, atol=1e-6)
 
 
 def test_a_grazing_touch_of_degree_seven_is_found_at_its_minimum():

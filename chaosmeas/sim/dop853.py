@@ -476,18 +476,28 @@ def shifted_cos(cos_a, sin_a, a, x):
     (every stage of a forced model, whose step is at most an eighth of the forcing
     period: |x| <= pi / 4); math.cos(a + x) for larger shifts. A step then takes one libm
     cosine and sine instead of a cosine per stage (model A, one attempted step: 446 ->
-    411 ns), and the stage times lose nothing to the rounding of t + c h, which the
-    former cos(eta (t + c h)) took at |t| ~ 1e5 (about 1e-11; here 2e-16 against the
-    exact value, checked with mpmath)."""
+    411 ns, 330 ns with Estrin's scheme below), and the stage times lose nothing to the
+    rounding of t + c h, which the former cos(eta (t + c h)) took at |t| ~ 1e5 (about
+    1e-11; here at most 3.3e-16 from the exact value, checked with mpmath)."""
     if abs(x) > SHIFT_MAX:
         return math.cos(a + x)
-    x2 = x * x
-    c = _COS_TAYLOR[9]
-    sn = _SIN_TAYLOR[9]
-    for j in range(8, -1, -1):
-        c = c * x2 + _COS_TAYLOR[j]
-        sn = sn * x2 + _SIN_TAYLOR[j]
+    # both series are polynomials of degree 9 in z = x^2, evaluated by Estrin's scheme
+    # (pairs, then powers z^2, z^4, z^8): a dependency chain of 5 products instead of
+    # Horner's 10 multiply-adds, in the stages' critical path
+    z = x * x
+    z2 = z * z
+    z4 = z2 * z2
+    c = _estrin9(_COS_TAYLOR, z, z2, z4)
+    sn = _estrin9(_SIN_TAYLOR, z, z2, z4)
     return cos_a * c - sin_a * (sn * x)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _estrin9(a, z, z2, z4):
+    """sum_j a[j] z^j for j = 0..9 (Estrin's scheme; z2 = z^2, z4 = z^4)."""
+    low = (a[0] + a[1] * z) + (a[2] + a[3] * z) * z2
+    high = (a[4] + a[5] * z) + (a[6] + a[7] * z) * z2
+    return (low + high * z4) + (a[8] + a[9] * z) * (z4 * z4)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
