@@ -80,12 +80,12 @@ class IntegratorOptions:
 
     ``method``: ``"DP54"`` (Dormand-Prince 5(4), the default) or ``"DOP853"``
     (Dormand-Prince 8(5,3)); see :data:`METHODS`. At the default rtol 1e-10 DOP853 was
-    measured cheaper on the 11 bundled scenes (0.21 against 0.45 CPU s in all, every scene
-    as cheap or cheaper) and on model A at eta = 2.1625 (332x against 220x scipy's
-    event-driven solve_ivp, benchmarks/results/bench_sim.txt), though not on every case of
-    the work-precision diagram (model A at eta = 2.3: 0.0033 against 0.0026 s, see
-    docs/accuracy_vs_time.md); DP54 stays the default until every committed result is
-    regenerated with DOP853 (the switch is :data:`DEFAULT_METHOD`).
+    measured cheaper on the 11 bundled scenes (0.20 against 0.36 CPU s in all, every scene
+    as cheap or cheaper), on model A at eta = 2.1625 (482x against 239x scipy's
+    event-driven solve_ivp, benchmarks/results/bench_sim.txt) and on every model A case of
+    the work-precision diagram (docs/accuracy_vs_time.md), for 1-2x DP54's error at a given
+    rtol; DP54 stays the default until every committed result is regenerated with DOP853
+    (the switch is :data:`DEFAULT_METHOD`).
 
     ``h_max`` is further limited to 1/8 of the forcing period for forced models.
     ``max_events_per_time`` caps transitions per unit of model time (chattering/Zeno
