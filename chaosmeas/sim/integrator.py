@@ -84,8 +84,9 @@ class IntegratorOptions:
     as cheap or cheaper), on model A at eta = 2.1625 (482x against 239x scipy's
     event-driven solve_ivp, benchmarks/results/bench_sim.txt) and on every model A case of
     the work-precision diagram (docs/accuracy_vs_time.md), for 1-2x DP54's error at a given
-    rtol; DP54 stays the default until every committed result is regenerated with DOP853
-    (the switch is :data:`DEFAULT_METHOD`).
+    rtol. DP54 stays the default: with DOP853 one hard case still fails (a touch within
+    round-off of a step boundary, docs/robustness.md), and every committed result would
+    have to be regenerated with it (the switch is :data:`DEFAULT_METHOD`).
 
     ``h_max`` is further limited to 1/8 of the forcing period for forced models.
     ``max_events_per_time`` caps transitions per unit of model time (chattering/Zeno
