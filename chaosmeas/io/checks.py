@@ -419,8 +419,10 @@ def find_spikes(values: np.ndarray) -> Spikes:
         return empty
     stride = max(1, n // 200_000)
     sample = np.asarray(values[::stride], dtype=np.float64)
-    low, high = np.quantile(sample, [0.005, 0.995])
-    spread = float(high - low)
+    # Python floats: near the float64 range the bounds below go to +-inf (no spike can lie
+    # beyond them) without numpy's overflow warning
+    low, high = (float(v) for v in np.quantile(sample, [0.005, 0.995]))
+    spread = high - low
     if not math.isfinite(spread):
         return empty
     lower = low - SPIKE_RANGE_FACTOR * spread
