@@ -54,7 +54,10 @@ def _first_crossing(q, n=200_001):
     return (theta[hits[0] + 1] if hits.size else 2.0), values
 
 
-coefficient = st.floats(-10.0, 10.0, allow_nan=False)
+# no subnormal coefficients: the grid oracle's products of them underflow to 0 (q = (0, 0,
+# 0, 0, 2.2e-309), a non-negative quartic theta^2 (1 - theta)^2 q4, read as crossing to 0
+# before theta = 1 on the grid; hypothesis drew it once in .ci/run)
+coefficient = st.floats(-10.0, 10.0, allow_nan=False, allow_subnormal=False)
 
 
 @settings(max_examples=150, deadline=None)
