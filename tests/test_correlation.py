@@ -2,6 +2,8 @@
 against brute-force pair counting, the shared vector set, the subsample's unbiasedness
 and the known sums of white noise."""
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -279,6 +281,12 @@ def test_stratified_reference_points_cover_the_attractor_evenly():
             spread[order].append(chi2(refs))
     assert max(spread["stratified"]) < 1.5
     assert np.mean(spread["random"]) > 2.5
+    # one coordinate (max_m = 1): the key is x itself, quantised within uint64 (a 64-bit
+    # quantisation cast the maximum beyond it, with numpy's "invalid value" warning)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        refs = reference_order(x, 1, pool, "stratified", 1)
+    assert chi2(refs) < 0.5
     with pytest.raises(InputError, match="order"):
         reference_order(x, 1, pool, "sorted")
 
