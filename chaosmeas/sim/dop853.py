@@ -527,8 +527,8 @@ def attempt_step(
     y_new = y + h sum_s b_s k_s. Returns the scaled error norm of DOP853 (module docstring).
     """
     m = y.size
-    cos_a = math.cos(eta * t)
-    sin_a = math.sin(eta * t)
+    cos_a = math.cos(eta * t) if eta != 0.0 else 1.0  # autonomous: no forcing to shift
+    sin_a = math.sin(eta * t) if eta != 0.0 else 0.0
     for st in range(first_stage, DOP_STAGES):
         _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
                y_stage, st, cos_a, sin_a)  # fmt: skip
@@ -589,8 +589,8 @@ def fill_dense(
     y_new: evaluates the last stage f(t + h, y_new) into ks[DOP_FSAL] (the next step's
     first) and the three extra stages 13..15."""
     m = y.size
-    cos_a = math.cos(eta * t)
-    sin_a = math.sin(eta * t)
+    cos_a = math.cos(eta * t) if eta != 0.0 else 1.0  # autonomous: no forcing to shift
+    sin_a = math.sin(eta * t) if eta != 0.0 else 0.0
     cos_t = shifted_cos(cos_a, sin_a, eta * t, eta * h) if eta != 0.0 else 0.0
     phase_field(
         g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_new, ks, DOP_FSAL
