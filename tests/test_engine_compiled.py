@@ -43,7 +43,6 @@ def _in_tree_cache(monkeypatch) -> None:
 def test_an_empty_cache_is_seen_and_a_filled_one_is_not(tmp_path, monkeypatch):
     """A kernel in a fresh directory (its __pycache__ empty) needs compiling; after one call
     it does not, and a new process's dispatcher of the same source finds the cache."""
-    # numba's in-tree cache next to the source, not a NUMBA_CACHE_DIR of the environment
     _in_tree_cache(monkeypatch)
     (tmp_path / "first_run_probe.py").write_text(PROBE)
     module = _import_probe(tmp_path, "first_run_probe")
