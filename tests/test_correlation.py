@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from oracles import brute_force_counts
 
 from chaosmeas.analysis.correlation import (
+    PROBE_PARTNERS,
     admissible_pairs,
     correlation_sum,
     default_radii,
@@ -244,6 +245,29 @@ def test_fixed_mass_partner_subsets_at_large_radii_stay_unbiased():
                            rtol=0.01)  # fmt: skip
         z = (fm.C - exact.C) / fm.errors
         assert np.mean(np.abs(z) > 3) < 0.05
+        assert np.all(np.abs(z) < 6)
+
+
+def test_fixed_mass_probe_on_a_partner_subset_of_a_long_record_stays_unbiased():
+    # beyond PROBE_PARTNERS vectors a block's first reference points are paired with a
+    # random subset of the record only (their cost, scaled to the record, sizes the
+    # block's partner subset): the estimate must stay within its errors, and the large
+    # radii must still get a subset of their own, smaller than the probe's
+    x = _henon(3 * PROBE_PARTNERS // 2, seed=8)
+    radii = np.geomspace(0.005, 1.0, 24)
+    exact = correlation_sum(x, range(1, 6), 1, radii=radii, theiler=2)
+    for seed in range(3):
+        fm = fixed_mass_correlation_sum(
+            x, range(1, 6), 1, radii=radii, theiler=2, target_pairs=300, min_references=100,
+            max_visits=20_000, seed=seed,
+        )  # fmt: skip
+        assert fm.partners[0] == fm.n_vectors > PROBE_PARTNERS  # small radii: every vector
+        assert fm.partners[-1] < PROBE_PARTNERS
+        z = (fm.C - exact.C) / fm.errors
+        # at this small budget the stated errors run ~1.1-1.3x small at the largest radii
+        # with the probe over every vector as well (8 seeds: rms z 0.9-1.3, 0.8-1.1 now)
+        assert np.sqrt(np.mean(z**2)) < 1.5
+        assert np.mean(np.abs(z) > 3) < 0.1
         assert np.all(np.abs(z) < 6)
 
 

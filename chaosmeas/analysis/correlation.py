@@ -122,6 +122,8 @@ REFERENCE_COST = 100
 
 # reference points whose cost decides a fixed-mass block's partner subset
 PROBE_REFERENCES = 5
+# partners of those reference points (a random subset of the record when it is longer)
+PROBE_PARTNERS = 1 << 13
 # delay coordinates of the space-filling curve the reference points are stratified along
 ORDER_COORDINATES = 3
 # reference points stratified: more than any block uses (the rest follow at random)
@@ -447,47 +449,40 @@ def _radius_reached(block, k, d):
 
 
 @njit(cache=True, inline="always")
-def _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, radii, r_top, local):
+def _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local):
     """local[k, b] += 1 for the pair (i, j) of first-coordinate gaps g0, g1 (both < r_top),
-    with d_{k+1}(i, j) in bin b (b = #radii <= d), for m = 2, 3, ... while d_m < r_top."""
-    # d_m only grows with m, so its bin index is found by stepping on from the previous
-    # one (at most len(radii) steps for the whole pair)
-    nb = radii.size
+    with d_{k+1}(i, j) in bin b (b = #radii of the block <= d), for m = 2, 3, ... while
+    d_m < r_top. ``bins`` = (radii, table, base, shift, e0): all radii, their
+    :class:`_BinTable` and the block's first radius index; a distance is binned by the
+    table (:func:`_bin`), not by stepping along the radii, whose data-dependent exit
+    mispredicted branches (Henon 5e4, 1000 reference points of a large-radius block, one
+    run: 15.7 -> 13.6 ns a visit at m = 2, 33.9 -> 27.8 at m = 10; counts identical)."""
+    radii, table, base, shift, e0 = bins
     if euclidean:
         acc = g0 * g0 + g1 * g1
         d = np.sqrt(acc)
         if d >= r_top:
             return
-        b = 0
-        while b < nb and radii[b] <= d:
-            b += 1
-        local[1, b] += 1
+        local[1, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
         for k in range(2, max_m):
             diff = x[i + k * delay] - x[j + k * delay]
             acc += diff * diff
             d = np.sqrt(acc)
             if d >= r_top:
                 break
-            while b < nb and radii[b] <= d:
-                b += 1
-            local[k, b] += 1
+            local[k, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
     else:
         d = max(g0, g1)
-        b = 0
-        while b < nb and radii[b] <= d:
-            b += 1
-        local[1, b] += 1
+        local[1, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
         for k in range(2, max_m):
             d = max(d, abs(x[i + k * delay] - x[j + k * delay]))
             if d >= r_top:
                 break
-            while b < nb and radii[b] <= d:
-                b += 1
-            local[k, b] += 1
+            local[k, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
 
 
 @njit(cache=True)
-def _box_walk(x, delay, max_m, i, theiler, euclidean, radii, r_top, lo, eps, bs, start,
+def _box_walk(x, delay, max_m, i, theiler, euclidean, bins, r_top, lo, eps, bs, start,
               members, first, local):  # fmt: skip
     """local[k, b] += pairs (i, j), j outside i's Theiler window, with d_{k+1}(i, j) in bin b
     (b = #radii <= d), for m = 2, 3, ... while d_m < r_top (<= eps), j from the 9 boxes
@@ -510,24 +505,28 @@ def _box_walk(x, delay, max_m, i, theiler, euclidean, radii, r_top, lo, eps, bs,
                 g1 = abs(x[j + delay] - x1)
                 if g1 >= r_top or abs(j - i) <= theiler:
                     continue
-                _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, radii, r_top, local)
+                _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local)
     return visited
 
 
 @njit(cache=True)
-def _scan_walk(x, delay, max_m, n_vectors, i, theiler, euclidean, radii, r_top, lo, eps, bs,
-               local):  # fmt: skip
-    """:func:`_box_walk` without a grid: every vector is tested for the 9 boxes around i
-    (the same box arithmetic as :func:`_box_grid`, so the same pairs and visits), in one
-    sequential pass. Cheaper than dealing the record into boxes for a few reference
-    points (a block's probe, before it knows whether its partners will be a subset)."""
+def _scan_walk(x, delay, max_m, vectors, n_vectors, i, theiler, euclidean, bins, r_top, lo, eps,
+               bs, local):  # fmt: skip
+    """:func:`_box_walk` without a grid: every partner in ``vectors`` (time order; empty:
+    all ``n_vectors``) is tested for the 9 boxes around i (the same box arithmetic as
+    :func:`_box_grid`, so the same pairs and visits), in one sequential pass. Cheaper than
+    dealing the partners into boxes for a few reference points (a block's probe, before
+    it knows whether its partners will be a subset)."""
     ib = bs - 1
     x0 = x[i]
     x1 = x[i + delay]
     cx = int((x0 - lo) / eps)
     cy = int((x1 - lo) / eps)
+    whole = vectors.size == 0
+    n = n_vectors if whole else vectors.size
     visited = 0
-    for j in range(n_vectors):
+    for s in range(n):
+        j = s if whole else vectors[s]
         if ((int((x[j] - lo) / eps) & ib) - (cx - 1)) & ib > 2:
             continue
         if ((int((x[j + delay] - lo) / eps) & ib) - (cy - 1)) & ib > 2:
@@ -539,7 +538,7 @@ def _scan_walk(x, delay, max_m, n_vectors, i, theiler, euclidean, radii, r_top, 
         g1 = abs(x[j + delay] - x1)
         if g1 >= r_top or abs(j - i) <= theiler:
             continue
-        _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, radii, r_top, local)
+        _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local)
     return visited
 
 
@@ -559,6 +558,7 @@ class _FixedMassData(NamedTuple):
     grid_radii: np.ndarray
     lows: np.ndarray
     highs: np.ndarray
+    bin_table: np.ndarray
 
 
 class _FixedMassRules(NamedTuple):
@@ -580,6 +580,8 @@ class _FixedMassRules(NamedTuple):
     saturation: float
     ref_visits: float
     min_partners: int
+    bin_base: int
+    bin_shift: int
 
 
 class _FixedMassSums(NamedTuple):
@@ -623,9 +625,15 @@ def _fixed_mass(data, rules, out):
         block = radii[e0:e1].copy()
         eps = grid_radii[e1 - 1]
         eps_top = block[rb - 1]
-        limit = n_vectors  # the m >= 2 partners: the vectors of rank < limit
-        # no grid for the probe's reference points (a sequential scan finds their pairs);
-        # the probe's cost then decides whether the grid holds every vector or a subset
+        bins = (radii, data.bin_table, rules.bin_base, rules.bin_shift, e0)
+        # the m >= 2 partners: the vectors of rank < limit. The probe's reference points
+        # take the first PROBE_PARTNERS of them, found by a sequential scan (no grid); their
+        # cost, scaled to the whole record, then decides whether the grid holds every
+        # vector or a subset (a probe over every vector cost 5 N visits a block at the
+        # large radii, a third of the time of a Henon record of 5e4)
+        probe = min(n_vectors, PROBE_PARTNERS) if max_m > 1 else n_vectors
+        limit = probe
+        probe_partners = np.sort(pool[:probe]) if probe < n_vectors else pool[:0]
         gridded = False
         start = np.zeros(2, dtype=np.int64)
         members = np.zeros(1, dtype=np.int32)
@@ -646,7 +654,8 @@ def _fixed_mass(data, rules, out):
         for a in range(refs.size):
             if a == PROBE_REFERENCES and max_m > 1:
                 # the first reference points' cost decides the partner subset
-                per_ref = (visits - REFERENCE_COST * a) / a
+                per_ref = (visits - REFERENCE_COST * a) / a * (n_vectors / probe)
+                limit = n_vectors
                 if per_ref > ref_visits:
                     limit = min(limit, max(min_partners, int(n_vectors * ref_visits / per_ref)))
                 if limit >= n_vectors:
@@ -686,12 +695,13 @@ def _fixed_mass(data, rules, out):
                     for b in range(rb):
                         local[m, b] = 0
                 if gridded:
-                    visits += _box_walk(x, delay, max_m, i, theiler, euclidean, block,
+                    visits += _box_walk(x, delay, max_m, i, theiler, euclidean, bins,
                                         eps_top, lo, eps, bs, start, members, first,
                                         local)  # fmt: skip
                 else:
-                    visits += _scan_walk(x, delay, max_m, n_vectors, i, theiler, euclidean,
-                                         block, eps_top, lo, eps, bs, local)  # fmt: skip
+                    visits += _scan_walk(x, delay, max_m, probe_partners, n_vectors, i,
+                                         theiler, euclidean, bins, eps_top, lo, eps, bs,
+                                         local)  # fmt: skip
             for b in range(rb):
                 f_used[b] += 1
                 f_tested1[b] += partners1
@@ -1071,7 +1081,8 @@ def fixed_mass_correlation_sum(
     m = 1 counts come from the sorted series (a scan of the run closer than the block's
     largest radius, or binary searches when that run is long). At large radii that
     neighbourhood is most of the record, so a block whose first ``PROBE_REFERENCES``
-    reference points visited more than max_visits / min_references vectors each takes
+    reference points visited more than max_visits / min_references vectors each (counted
+    on the first ``PROBE_PARTNERS`` vectors of the random order and scaled to N) takes
     its m >= 2 partners from a random subset only (the first P vectors of the random
     order, P >= min_references, so that the partners' sampling adds no more variance than
     the reference points'; TISEAN's d2 likewise pairs a growing random subset with
@@ -1138,12 +1149,16 @@ def fixed_mass_correlation_sum(
 
     rank = np.empty(n_vectors, dtype=np.int64)
     rank[pool] = np.arange(n_vectors)
-    data = _FixedMassData(x, sorted_first, refs, pool, rank, radii, grid_radii, lows, highs)
+    table = _bin_table(radii)
+    data = _FixedMassData(
+        x, sorted_first, refs, pool, rank, radii, grid_radii, lows, highs, table.table
+    )
     ref_visits = float(max_visits) / float(min_references)
     rules = _FixedMassRules(
         int(delay), max_m, int(n_vectors), int(theiler), euclidean, lo, bs, int(target_pairs),
         int(min_references), int(max_visits), int(WORK_LIMIT * max_visits), PILOT_REFERENCES,
-        float(saturation), ref_visits, int(min(n_vectors, min_references)),
+        float(saturation), ref_visits, int(min(n_vectors, min_references)), table.base,
+        table.shift,
     )  # fmt: skip
     sums = _FixedMassSums(
         found, mean, square, used, np.zeros((2, radii.size), dtype=np.int64),
