@@ -4,7 +4,10 @@ Lorenz x (dt = 0.01 time units) resampled onto a 100 times finer grid by a cubic
 written as a 16-bit mono WAV at 48 kHz (90 % of full scale), then analysed by the CLI in a
 child process: wall time, CPU time (user + system of the child) and peak RSS of the child.
 
-    python benchmarks/bench_long_record.py --samples 10000000 [--samples 100000000]
+    python benchmarks/bench_long_record.py --samples 10000000 [--samples 100000000] [--drift 2]
+
+``--drift D`` adds a linear drift of the mean by D standard deviations over the record (a
+vibrometer's slow drift), which the stationarity test must flag: the cost of a flagged record.
 
 Results are appended to benchmarks/results/bench_long_record.txt.
 """
@@ -28,8 +31,9 @@ RATE = 48_000
 OVERSAMPLING = 100
 
 
-def write_record(path: Path, n: int) -> None:
-    """``n`` int16 samples of an oversampled Lorenz x, written in chunks."""
+def write_record(path: Path, n: int, drift: float = 0.0) -> None:
+    """``n`` int16 samples of an oversampled Lorenz x, plus a linear drift of its mean by
+    ``drift`` standard deviations over the record, written in chunks."""
     from scipy.interpolate import CubicSpline
     from scipy.io import wavfile
 
@@ -37,25 +41,28 @@ def write_record(path: Path, n: int) -> None:
 
     coarse = reference_systems.lorenz(n // OVERSAMPLING + 2, seed=1)[:, 0]
     spline = CubicSpline(np.arange(coarse.size), coarse)
-    scale = 0.9 * 32767 / np.max(np.abs(coarse))
+    ramp = drift * float(np.std(coarse))
+    scale = 0.9 * 32767 / (np.max(np.abs(coarse)) + abs(ramp))
     out = np.empty(n, dtype=np.int16)
     chunk = 1 << 22
     for start in range(0, n, chunk):
         t = np.arange(start, min(n, start + chunk)) / OVERSAMPLING
-        out[start : start + t.size] = np.round(spline(t) * scale).astype(np.int16)
+        value = spline(t) + ramp * (np.arange(start, start + t.size) / n - 0.5)
+        out[start : start + t.size] = np.round(value * scale).astype(np.int16)
     wavfile.write(path, RATE, out)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, action="append", default=None)
+    parser.add_argument("--drift", type=float, default=0.0, help="mean drift, in sd")
     args = parser.parse_args()
     sizes = args.samples or [10_000_000]
     lines = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             wav = Path(tmp) / f"lorenz_{n}.wav"
-            write_record(wav, n)
+            write_record(wav, n, args.drift)
             summary = Path(tmp) / "summary.json"
             cmd = [
                 sys.executable, "-m", "chaosmeas", "analyse-file", str(wav), "--quiet",
@@ -72,7 +79,9 @@ def main() -> None:
             d2 = result.get("correlation_dimension", {})
             cs = result.get("correlation_sums", {})
             line = (
-                f"N = {n:>11}  exit {proc.returncode}  wall {wall:7.1f} s  CPU {cpu:7.1f} s  "
+                f"N = {n:>11}  drift {args.drift:g} sd  "
+                f"warnings {len(result.get('warnings', []))}  "
+                f"exit {proc.returncode}  wall {wall:7.1f} s  CPU {cpu:7.1f} s  "
                 f"peak RSS {rss:6.0f} MB  verdict {result.get('verdict')}  "
                 f"D2 {d2.get('value')} +- {d2.get('uncertainty')}  stride {cs.get('stride')}  "
                 f"vectors {cs.get('n_vectors')}  timings {result.get('timings_s')}"

@@ -12,7 +12,7 @@ import pytest
 
 from chaosmeas.analysis import stationarity as st
 from chaosmeas.analysis.figures import stationarity_panel
-from chaosmeas.analysis.surrogates import phase_randomised
+from chaosmeas.analysis.surrogates import fast_length, phase_randomised
 from chaosmeas.datasets import reference_systems as rs
 from chaosmeas.errors import InputError
 from chaosmeas.io import Series
@@ -215,6 +215,56 @@ def test_long_records_use_subsamples_of_each_segment():
     assert result.parameters["vectors_per_segment"] == 128
     assert not result.flagged
     assert result.bounds[-1, 1] <= x.size and result.bounds[0, 0] == 0
+
+
+def _oversampled_ar1(n_coarse: int, factor: int, seed: int) -> np.ndarray:
+    """AR(1), phi = 0.9, on a ``factor`` times finer grid (cubic spline): the delay then
+    spans ~10 ``factor`` samples, as in an oversampled vibrometer record."""
+    from scipy.interpolate import CubicSpline
+
+    coarse = rs.ar1(n_coarse + 1, 0.9, seed=seed)
+    return CubicSpline(np.arange(coarse.size), coarse)(np.arange(n_coarse * factor) / factor)
+
+
+def test_a_long_oversampled_record_is_tested_on_every_qth_sample():
+    # 6e5 samples at ~190 samples a delay: tested on every 2nd sample (each surrogate an
+    # FFT of 3e5); the drift is still found, the bounds are the record's samples, and the
+    # same record without the drift passes
+    x = _oversampled_ar1(30000, 20, seed=2)
+    delay = 190
+    result = st.stationarity_test(x + np.linspace(0, 2 * x.std(), x.size), 3, delay, seed=2)
+    q = result.parameters["stride"]
+    assert q == x.size // st.STRIDED_SAMPLES == 2
+    assert result.parameters["delay"] == delay // q and result.parameters["delay_samples"] == delay
+    assert result.flagged and result.p_permutation <= 0.01
+    assert np.corrcoef(result.segment_mean, np.arange(result.n_segments))[0, 1] > 0.8
+    assert result.bounds[0, 0] == 0 and np.all(result.bounds % q <= 1)
+    assert x.size - q < result.bounds[-1, 1] + result.parameters["gap"] * q <= x.size
+    control = st.stationarity_test(x, 3, delay, seed=2)
+    assert control.parameters["stride"] == 2 and not control.flagged
+
+
+def test_a_long_record_of_awkward_length_is_cut_to_a_fast_fft_length():
+    # 33599 is prime: the FFTs of its surrogates would run Bluestein's algorithm
+    x = rs.ar1(33599, 0.9, seed=3)
+    assert x.size > st.FAST_FFT_SAMPLES
+    result = st.stationarity_test(x, 3, 5, seed=3)
+    assert result.parameters["stride"] == 1
+    assert result.parameters["samples_tested"] == fast_length(x.size) == 32805  # 3^8 * 5
+    assert result.bounds[-1, 1] <= 32805
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 97, 1000, 33599, 263158, 999983])
+def test_fast_length_is_the_largest_5_smooth_length_not_above_n(n):
+    def smooth(k):
+        for p in (2, 3, 5):
+            while k % p == 0:
+                k //= p
+        return k == 1
+
+    m = fast_length(n)
+    assert m <= n and smooth(m)
+    assert not any(smooth(k) for k in range(m + 1, n + 1))
 
 
 def test_a_short_record_is_reported_untested_and_a_bad_request_refused():

@@ -91,13 +91,13 @@ others: the segment-by-segment statistic for the report's panel
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from chaosmeas.analysis.embedding import delay_embed
 from chaosmeas.analysis.neighbours import nearest_in, nearest_neighbours, neighbour_tree
-from chaosmeas.analysis.surrogates import phase_randomised
+from chaosmeas.analysis.surrogates import fast_length, phase_randomised
 from chaosmeas.errors import InputError
 
 __all__ = [
@@ -119,6 +119,18 @@ MAX_SEGMENTS = 16
 # switching of the Lorenz attractor).
 SEGMENT_DELAYS = 80
 SEGMENT_SAMPLES = 100
+# A long, oversampled record is tested on every q-th sample: what the test reads (at most
+# max_points database vectors of 3 coordinates a segment, futures one delay on) is then
+# the same kind of sample of the same vectors, but each of the 19 surrogates costs an FFT and
+# a sort of N / q samples, not of N (a drifting 10^7-sample WAV at 48 kHz, delay 4792
+# samples: the stationarity stage took 66 s, 19 surrogates of 2-3 s each). The strided
+# record keeps at least STRIDED_SAMPLES samples (16 segments x 4096 database points x 4)
+# and its delay at least STRIDED_DELAY samples.
+STRIDED_SAMPLES = 1 << 18
+STRIDED_DELAY = 16
+# A (strided) record longer than this is tested on its first fast_length(N) samples (the
+# last <~1 % left out), so that its surrogates' FFTs have a 5-smooth length.
+FAST_FFT_SAMPLES = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -261,6 +273,39 @@ def stationarity_test(
     theiler = 2 * delay if theiler is None else int(theiler)
     if theiler < 0 or k < 1:
         raise InputError(f"need theiler >= 0 and neighbours >= 1, got {theiler}, {k}")
+    options = dict(
+        n_segments=n_segments, neighbours=k, alpha=alpha, n_permutations=n_permutations,
+        max_vectors=max_vectors, max_points=max_points, n_surrogates=n_surrogates, seed=seed,
+    )  # fmt: skip
+    # an oversampled long record: every q-th sample (see STRIDED_SAMPLES); a long one: its
+    # first fast_length samples (FAST_FFT_SAMPLES). The segments' bounds are given back in
+    # samples of the record.
+    q = max(1, min(x.size // STRIDED_SAMPLES, delay // STRIDED_DELAY))
+    y = x[::q]
+    if y.size > FAST_FFT_SAMPLES:
+        y = y[: fast_length(y.size)]
+    if y.size == x.size:
+        return _stationarity_test(x, dimension, delay, theiler, **options)
+    test = _stationarity_test(
+        np.ascontiguousarray(y), dimension, max(1, round(delay / q)), -(-theiler // q),
+        **options,
+    )  # fmt: skip
+    bounds = test.bounds.copy()
+    if bounds.size:
+        bounds[:, 0] *= q
+        bounds[:, 1] = (bounds[:, 1] - 1) * q + 1
+    parameters = {
+        **test.parameters, "stride": q, "delay_samples": delay, "samples_tested": y.size * q,
+    }  # fmt: skip
+    return replace(test, bounds=bounds, parameters=parameters)
+
+
+def _stationarity_test(
+    x, dimension, delay, theiler, *, n_segments, neighbours, alpha, n_permutations,
+    max_vectors, max_points, n_surrogates, seed,
+) -> StationarityTest:  # fmt: skip
+    """:func:`stationarity_test` on ``x`` as given (checked arguments; theiler set)."""
+    k = neighbours
     gap = (dimension - 1) * delay + theiler
     n_vec = x.size - dimension * delay  # delay vectors with a future one delay on
     s = _default_segments(n_vec, delay, gap) if n_segments is None else int(n_segments)

@@ -224,6 +224,28 @@ def _is_fast_length(n: int) -> bool:
     return n == 1
 
 
+def fast_length(n: int) -> int:
+    """The largest 5-smooth length (2^a 3^b 5^c) <= n (n >= 1). A Fourier surrogate of a
+    record cut to it costs a fraction of one whose length has a large prime factor, where
+    the FFT falls back to Bluestein's algorithm (N = 999983: 1.19 s for an rfft/irfft
+    pair, N = 10^6: 0.11 s; 263158 = 2 * 131579: 0.28 s, 262500: 0.021 s)."""
+    n = int(n)
+    if n < 1:
+        raise InputError(f"a length must be >= 1, got {n}")
+    best = 1
+    p2 = 1
+    while p2 <= n:
+        p3 = p2
+        while p3 <= n:
+            p5 = p3
+            while p5 <= n:
+                best = max(best, p5)
+                p5 *= 5
+            p3 *= 3
+        p2 *= 2
+    return best
+
+
 def match_ends(x: np.ndarray, max_trim: float = 0.1) -> slice:
     """The sub-record ``x[start:stop]`` whose ends join most smoothly when it is wrapped.
 
