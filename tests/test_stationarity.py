@@ -69,14 +69,18 @@ def test_a_noise_level_that_triples_halfway_is_flagged_at_the_half():
     assert "non-stationary" in text and "segments 1-8" in text and "9-16" in text
     assert "19 phase-randomised surrogates of the whole record p = 0.05" in text
     assert result.between > 0.1 > abs(result.within)
+    assert result.mean_drift() is None and "--detrend" not in text  # the means did not move
 
 
 def test_a_mean_drift_is_flagged():
     a = rs.ar1(4000, 0.9, seed=1)
     result = st.stationarity_test(a + np.linspace(0, 2 * a.std(), a.size), 3, 5, seed=1)
     assert result.flagged and result.p_permutation <= 0.01
-    # the segment means follow the drift
+    # the segment means follow the drift, and the warning says how to remove it
     assert np.corrcoef(result.segment_mean, np.arange(result.n_segments))[0, 1] > 0.8
+    r2, change = result.mean_drift()
+    assert r2 > 0.8 and change == pytest.approx(2.0, rel=0.25)
+    assert "pass --detrend" in result.describe()
 
 
 @pytest.mark.parametrize("system", ["henon", "lorenz"])

@@ -126,6 +126,10 @@ SEGMENT_SAMPLES = 100
 # samples: the stationarity stage took 66 s, 19 surrogates of 2-3 s each). The strided
 # record keeps at least STRIDED_SAMPLES samples (16 segments x 4096 database points x 4)
 # and its delay at least STRIDED_DELAY samples.
+# the hint to detrend: the segment means on a straight line (R^2) that moves by this many
+# within-segment standard deviations over the record
+MEAN_DRIFT_R2 = 0.8
+MEAN_DRIFT_CHANGE = 0.5
 STRIDED_SAMPLES = 1 << 18
 STRIDED_DELAY = 16
 # A (strided) record longer than this is tested on its first fast_length(N) samples (the
@@ -198,8 +202,29 @@ class StationarityTest:
             f"p = {self.p_surrogates:.3g}"
         )
 
+    def mean_drift(self) -> tuple[float, float] | None:
+        """(R^2, change) of a straight line through the segment means against time, the
+        change from the first segment to the last in standard deviations within a
+        segment, when the line explains at least MEAN_DRIFT_R2 of the means' scatter and
+        changes by at least MEAN_DRIFT_CHANGE of them; else None (a variance jump, a
+        modulation, a parameter drift that leaves the mean alone)."""
+        if self.p_value is None or self.n_segments < MIN_SEGMENTS:
+            return None
+        t = self.bounds.mean(axis=1)
+        m = self.segment_mean
+        spread = float(np.sqrt(np.mean(self.segment_std**2)))
+        if np.ptp(m) == 0.0 or spread == 0.0:
+            return None
+        slope, offset = np.polyfit(t, m, 1)
+        r2 = 1.0 - float(np.sum((m - (slope * t + offset)) ** 2) / np.sum((m - m.mean()) ** 2))
+        change = float(slope * (t[-1] - t[0]) / spread)
+        if r2 < MEAN_DRIFT_R2 or abs(change) < MEAN_DRIFT_CHANGE:
+            return None
+        return r2, change
+
     def describe(self, unit: str = "") -> str:
-        """One sentence with the numbers: the warning of a flagged record."""
+        """One sentence with the numbers: the warning of a flagged record; with a hint to
+        detrend when the segment means follow a straight line (:meth:`mean_drift`)."""
         if self.p_value is None:
             return f"stationarity not tested: {self.reason}"
         k, s = self.split, self.n_segments
@@ -218,7 +243,18 @@ class StationarityTest:
             f"{self.bounds[k, 0]}-{self.bounds[-1, 1]}) differ most: mean {first[0]:.4g} "
             f"vs {second[0]:.4g}{u}, standard deviation {first[1]:.4g} vs {second[1]:.4g}"
             f"{u}; predicting one group from the other raises the prediction error by "
-            f"{self.between:.3g} standard deviations{ratio}"
+            f"{self.between:.3g} standard deviations{ratio}{self._drift_hint()}"
+        )
+
+    def _drift_hint(self) -> str:
+        drift = self.mean_drift() if self.flagged else None
+        if drift is None:
+            return ""
+        r2, change = drift
+        return (
+            f"; the segment means follow a straight line (R^2 = {r2:.2f}, a change of "
+            f"{change:+.2g} standard deviations over the record): if the drift is the "
+            "instrument's, not the dynamics', pass --detrend to remove it"
         )
 
 
