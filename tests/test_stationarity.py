@@ -271,6 +271,45 @@ def test_fast_length_is_the_largest_5_smooth_length_not_above_n(n):
     assert not any(smooth(k) for k in range(m + 1, n + 1))
 
 
+def _minus_line(x: np.ndarray) -> np.ndarray:
+    t = np.arange(x.size)
+    return x - np.polyval(np.polyfit(t, x, 1), t)
+
+
+def test_a_detrended_record_is_compared_about_its_segment_means():
+    # a least-squares line leaves a ramp of the size of the record's own slowest
+    # fluctuations, and the cross-predictions of a clean map resolve it: detrended Henon x
+    # (2e4 samples) was flagged in 14 of 20 seeds compared as it is, 1 of 20 about the
+    # segments' means (Lorenz x: 7 and 0 of 20; untouched records: 2 and 1 of 20)
+    flagged = 0
+    for seed in range(6):
+        y = _minus_line(rs.henon(20000, seed=100 + seed)[:, 0])
+        result = st.stationarity_test(y, 3, 1, seed=seed, detrended=True)
+        assert result.parameters["detrended"]
+        flagged += result.flagged
+    assert flagged <= 1
+    # a noise level that triples halfway is still found, and no hint to detrend again
+    x = rs.henon(20000, seed=7)[:, 0]
+    noise = np.random.default_rng(7).normal(size=x.size) * 0.05 * x.std()
+    noise[x.size // 2 :] *= 3
+    result = st.stationarity_test(_minus_line(x + noise), 3, 1, seed=7, detrended=True)
+    assert result.flagged and result.split == result.n_segments // 2
+    assert "--detrend" not in result.describe()
+
+
+def test_analyse_file_with_detrend_tests_the_record_as_detrended(tmp_path):
+    from chaosmeas.analysis.recording import ReadOptions, analyse_file
+
+    x = rs.henon(6000, seed=3)[:, 0] + np.linspace(0.0, 0.5, 6000)
+    path = tmp_path / "ramp.csv"
+    path.write_text("x\n" + "\n".join(repr(float(v)) for v in x))
+    plain = analyse_file(path, options=ReadOptions(rate=1.0)).single.analysis
+    detrended = analyse_file(path, options=ReadOptions(rate=1.0, detrend=True)).single.analysis
+    assert not plain.config.detrended and "detrended" not in plain.stationarity.parameters
+    assert detrended.config.detrended and detrended.stationarity.parameters["detrended"]
+    assert plain.stationarity.flagged and not detrended.stationarity.flagged
+
+
 def test_a_short_record_is_reported_untested_and_a_bad_request_refused():
     x_short = rs.white_noise(300, seed=0)
     result = st.stationarity_test(x_short, 3, 1)

@@ -143,6 +143,9 @@ class AnalysisConfig:
     # segments compared (analysis/stationarity.py); a flagged record is split at the
     # segments' best split and both parts analysed (rule 7 of analysis/verdict.py)
     stationarity: bool = True
+    # the record is the residual of a fitted line (--detrend; set by the reader's
+    # metadata): the stationarity test then compares the segments about their own means
+    detrended: bool = False
 
 
 @dataclass(frozen=True)
@@ -616,7 +619,9 @@ def analyse(
     start = time.perf_counter()
     test_st, parts = None, ()
     if config.stationarity:
-        test_st = stationarity_test(x, 3, tau, theiler=theiler, seed=config.seed)
+        test_st = stationarity_test(
+            x, 3, tau, theiler=theiler, seed=config.seed, detrended=config.detrended
+        )
         if test_st.flagged:
             warnings.append(test_st.describe())
             parts = _split_parts(x, rate, config, test_st)

@@ -215,7 +215,8 @@ def _signals_of(series: Series) -> tuple[str, ...]:
 def _analyse(series: Series, config, progress):
     """:func:`pipeline.analyse` with every warning it raises kept as text; a record
     whose file states its kind (``# chaosmeas-kind: map``, written by the simulator's
-    section CSVs) is analysed as that kind unless the config already names one."""
+    section CSVs) is analysed as that kind unless the config already names one, and a
+    record read with ``--detrend`` as detrended (``AnalysisConfig.detrended``)."""
     from chaosmeas.analysis import pipeline
     from chaosmeas.analysis.kind import kind_from_metadata
 
@@ -223,6 +224,8 @@ def _analyse(series: Series, config, progress):
         stated = kind_from_metadata(series.metadata)
         if stated is not None:
             config = replace(config, kind=stated, kind_source="file")
+    if "detrended" in series.metadata and not config.detrended:
+        config = replace(config, detrended=True)
 
     with _warnings.catch_warnings(record=True) as caught, np.errstate(all="warn"):
         _warnings.simplefilter("always")
