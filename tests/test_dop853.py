@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
@@ -22,6 +22,7 @@ from chaosmeas.sim.bernstein import (
 from chaosmeas.sim.dop853 import SHIFT_MAX, next_step_size, shifted_cos
 from chaosmeas.sim.dynamics import forces, kernel_model, stuck_mask
 from chaosmeas.sim.engine import IntegratorOptions, simulate
+from chaosmeas.sim.events import first_slip_event
 from chaosmeas.sim.integrator import METHODS, dense_value
 from chaosmeas.sim.models.friction import PAPER_LAW_II
 from chaosmeas.sim.models.paper import model_a
@@ -150,6 +151,98 @@ def test_a_grazing_touch_of_degree_seven_is_found_at_its_minimum():
     )  # fmt: skip
     assert contact == 0
     assert t_event == pytest.approx(0.3, abs=1e-6)
+
+
+def _slip_event_of_rows(q, armed, touch_tol, event_tol_theta=1e-13):
+    """(theta, contact) of one slipping contact (mode +1, G = 1, belt speed 0) whose
+    event function has the nested rows q: 5 rows go to DP5(4)'s quartic
+    (events.first_slip_event), 8 to the degree-7 path (bernstein.first_slip_event_poly)."""
+    rc = np.zeros((len(q), 2))
+    rc[:, 1] = q
+    args = (np.ones((1, 1)), 0.0, rc, np.array([1]), np.array([1 if armed else 0]),
+            np.zeros(1, dtype=np.int64), touch_tol, event_tol_theta)  # fmt: skip
+    if len(q) == 5:
+        return first_slip_event(*args)
+    return first_slip_event_poly(*args, poly_scratch(len(q)))
+
+
+# the DOP853 step from t_N of the hard case "touch within round-off of a step boundary"
+# (tests/test_hard_cases_sim.py, start 0 ulps below the bracket): |v_r| = 6.5e-11 at
+# theta = 0, still falling (dg/dtheta = -8.7e-19), minimum 3e-31 deep at theta = 7e-13
+HARD_CASE_ROWS = [
+    6.500022742272904e-11, 6.198882562813424e-07, -6.198882562822097e-07,
+    9.835535164093301e-14, -4.9256933540374036e-14, -3.371868756429919e-17,
+    -4.3080095697353715e-18, 7.914675859144182e-17,
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("slope", [0.0, 1e-15, -(2.0**-50), -1e-12, "hard case"])
+def test_touch_at_the_start_of_a_degree_seven_step_is_found(slope):
+    """g = tol / 2 + slope theta + 0.4 theta^2 + theta^2 (1 - theta) (...) (nested rows,
+    a1 = q1 + q2 = slope up to the rounding of 0.4 + slope): a touch within round-off
+    of the step's start. Slope >= 0 touches at theta = 0; a slope below 0 puts the
+    minimum inside the step, found there also when it is far below the round-off of g
+    (slope -2^-50: 5e-31 deep against an ulp of 6e-27, and the engine's rows of the hard
+    case: 3e-31 against 1.3e-26), where the value at the minimum equals g(0) to the last
+    bit; DOP853 missed both while it told minima by values. Unarmed (just switched): no
+    touch."""
+    tol = 1e-10
+    if slope == "hard case":
+        q, tol = HARD_CASE_ROWS, 1.31e-10
+    else:
+        q = [0.5 * tol, 0.4 + slope, -0.4, 0.05, 0.05, 0.05, 0.05, 0.05]
+    theta, contact = _slip_event_of_rows(q, True, tol)
+    assert contact == 0
+    if q[1] + q[2] >= 0.0:  # the slope at theta = 0 as the engine computes it
+        assert theta == 0.0
+    else:
+        assert 0.0 < theta <= 1e-11
+    assert _slip_event_of_rows(q, False, tol) == (2.0, -1)
+
+
+# no subnormals: a negligible leading coefficient would put the slope's roots at infinity
+normal_coefficient = st.floats(-10.0, 10.0, allow_nan=False, allow_subnormal=False)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.sampled_from([5, 8]),
+    st.lists(normal_coefficient, min_size=8, max_size=8),
+    st.floats(-1.0, 3.0),
+    st.integers(0, 7),
+)
+def test_touches_agree_with_brute_force(rows, coefficients, depth, pick):
+    """Grazing touches against a grid of 2e5 points, both methods' event functions
+    (quartic and degree 7): the polynomial is shifted so that one of its interior minima
+    lies at depth x touch_tol (depth in [-1, 3]: crossings, touches and near misses).
+    Every event the engine reports is real (g <= touch_tol there, up to round-off), and
+    none is missed: a grid crossing or a grid local minimum in (0, touch_tol] comes no
+    earlier than the engine's event (to the grid spacing). Armed throughout."""
+    tol = 1e-6
+    q = np.array(coefficients[:rows])
+    scale = 1.0 + np.abs(q).sum()
+    power = np.zeros(rows)
+    nested_to_monomial(q, rows, power)
+    poly = np.polynomial.Polynomial(power)
+    slope = poly.deriv().trim(1e-9 * scale)  # no roots at infinity from negligible leads
+    minima = [r.real for r in slope.roots() if abs(r.imag) < 1e-12 and 1e-3 < r.real < 1 - 1e-3]
+    minima = [r for r in minima if poly.deriv(2)(r) > 0.0]
+    assume(minima)
+    theta_min = minima[pick % len(minima)]
+    q[0] += depth * tol - _nested(q, np.array([theta_min]))[0]
+    theta, contact = _slip_event_of_rows(q, True, tol)
+    grid = np.linspace(0.0, 1.0, 200_001)
+    spacing = grid[1]
+    values = _nested(q, grid)
+    interior = values[1:-1]
+    touched = (interior <= values[:-2]) & (interior <= values[2:]) & (interior > 0.0)
+    touched &= interior <= tol
+    crossed = (values[:-1] > 0.0) & (values[1:] <= 0.0)
+    events = np.concatenate([grid[1:-1][touched], grid[1:][crossed]])
+    if contact == 0:
+        assert _nested(q, np.array([theta]))[0] <= tol + 1e-12 * scale
+    if events.size:
+        assert contact == 0 and theta <= events.min() + 2 * spacing
 
 
 def test_dense_value_evaluates_both_nested_forms():

@@ -113,14 +113,15 @@ def test_touch_right_after_a_switch_does_not_fire():
     assert slip_event(q_touch, True, tol, TOL_THETA)[0] == pytest.approx(0.5, abs=1e-9)
 
 
-@pytest.mark.parametrize("slope", [0.0, 1e-15, -1e-12])
+@pytest.mark.parametrize("slope", [0.0, 1e-15, -(2.0**-50), -1e-12])
 def test_touch_at_the_start_of_a_step_is_found(slope):
     """A touch whose minimum falls within round-off of a step boundary: this step starts
     at 0 < g <= tol with the slope rounded to >= 0 (the step before ended with it rounded
     below 0), so neither step has the minimum inside. An armed contact touches at theta
     = 0 (main found no event: it looked for minima inside the step only); a slope below
-    0 puts the minimum inside this step, found there; an unarmed contact (just switched)
-    does not touch."""
+    0 puts the minimum inside this step, found there, also when it is only 5e-31 deep
+    (slope -2^-50), far below the ulp of g (6e-27); an unarmed contact (just switched)
+    does not touch. The degree-7 counterpart is in tests/test_dop853.py."""
     tol = 1e-10
     q = _power_to_nested(np.array([0.5 * tol, slope, 0.4, 0.0, 0.0]))
     theta, _ = slip_event(q, True, tol, TOL_THETA)

@@ -130,7 +130,13 @@ def critical_points(work, n, tol):
     """Critical points of the degree-n polynomial in work[0, :n + 1] (power form) in
     (0, 1), ascending, by the derivative cascade: returns their count; they are in
     work[n + 3 + 1, :count] (the roots of P^(k) in row n + 3 + k). Rows 1..n-1 receive the
-    derivatives' coefficients."""
+    derivatives' coefficients, row n a flag per critical point: 1.0 where P' changes from
+    < 0 to > 0 (a minimum), else 0.0.
+
+    The kind of a critical point is read from the signs of P' that isolate it, not from
+    values of P: next to a touch within round-off of a step's start the dip below P(0) is
+    far below P's round-off (3e-31 against an ulp of 1.3e-26 at P = 6.5e-11, the case of
+    tests/test_hard_cases_sim.py), so P at the minimum equals P(0) to the last bit."""
     rows = n + 1
     for k in range(1, n):
         for j in range(n - k + 1):
@@ -148,6 +154,7 @@ def critical_points(work, n, tol):
                 r = -b0 / b1
                 if 0.0 < r < 1.0:
                     work[row, 0] = r
+                    work[n, 0] = 1.0 if b1 > 0.0 else 0.0
                     count = 1
             continue
         prev = root_row + level + 1
@@ -160,9 +167,15 @@ def critical_points(work, n, tol):
             f_hi = horner(work[level], deg, hi)
             if (f_lo < 0.0 and f_hi > 0.0) or (f_lo > 0.0 and f_hi < 0.0):
                 work[row, count] = _monotone_root(work[level], deg, lo, hi, f_lo, tol)
+                work[n, count] = 1.0 if f_lo < 0.0 else 0.0
                 count += 1
             elif f_hi == 0.0 and 0.0 < hi < 1.0 and f_lo != 0.0:
+                # an exact zero at a root of the next derivative: a minimum if the
+                # function's slope is < 0 before it and > 0 on the next interval
                 work[row, count] = hi
+                after = work[prev, i + 1] if i + 1 < n_prev else 1.0
+                rising = horner(work[level], deg, after) > 0.0
+                work[n, count] = 1.0 if f_lo < 0.0 and rising else 0.0
                 count += 1
             lo, f_lo = hi, f_hi
     if n == 1:
@@ -214,7 +227,8 @@ def poly_slip_event(work, rows, lowest, armed, touch_tol, event_tol_theta):
         g_hi = nested(q, rows, hi) if i < count else p1
         if g_lo > 0.0 and g_hi <= 0.0:
             return _poly_root(q, rows, lo, hi, g_lo, g_hi, event_tol_theta), above
-        is_minimum = i < count and g_hi < g_lo
+        # a minimum by the slope's signs (critical_points), not by g_hi < g_lo: see there
+        is_minimum = i < count and work[n, i] == 1.0
         if is_minimum and above and 0.0 < g_hi <= touch_tol:
             return hi, above
         if g_hi > touch_tol:
