@@ -71,7 +71,8 @@ N_POINTS = 3000
 # periods of section points are looked for up to this (the period-58 orbit of model A)
 MAX_PERIOD = 128
 COORDINATE = "x1"
-OPTIONS = IntegratorOptions(rtol=1e-9, atol=1e-12)
+# pinned as synth._OPTIONS: data_synthetic/sections/ reproduces whatever the default is
+OPTIONS = IntegratorOptions(rtol=1e-9, atol=1e-12, method="DP54")
 
 MANIFEST_COLUMNS = (
     "file",

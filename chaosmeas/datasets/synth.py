@@ -126,7 +126,9 @@ class Generator:
 # such periods, and its fastest strong line (0.12 cycles/tau) still 16 samples per cycle.
 _MODEL_A_SAMPLE_RATE = 10.0
 _MODEL_B_SAMPLE_RATE = 2.0
-_OPTIONS = IntegratorOptions(rtol=1e-9, atol=1e-12)
+# the method is pinned, not the engine's default: the committed files of data_synthetic/
+# were made with DP5(4) and must come out bit for bit the same whatever the default is
+_OPTIONS = IntegratorOptions(rtol=1e-9, atol=1e-12, method="DP54")
 
 
 def _model_series(model_factory, y0, transient, quantity, rate):
