@@ -178,10 +178,13 @@ RELEASE_TOL = 1e-13  # event tolerance (model time) of the release tests
 
 
 def _dense_states(rc, theta):
-    """States on the dense output (nested CONTD5 form) at the thetas, shape (N, m)."""
+    """States on the dense output at the thetas, shape (N, m): the nested form of any
+    number of rows (CONTD5's 5, DOP853's 8), q0 + theta (q1 + (1 - theta) (q2 + ...))."""
     theta = np.asarray(theta, dtype=np.float64)[:, None]
-    t1 = 1.0 - theta
-    return rc[0] + theta * (rc[1] + t1 * (rc[2] + theta * (rc[3] + t1 * rc[4])))
+    acc = np.broadcast_to(rc[-1], (theta.shape[0], rc.shape[1]))
+    for r in range(rc.shape[0] - 2, -1, -1):
+        acc = rc[r] + (theta if r % 2 == 0 else 1.0 - theta) * acc
+    return acc
 
 
 def _first_release(model, modes, j, rc, t, h, theta_limit=1.0):
@@ -217,16 +220,18 @@ RELEASE_CASES = {
 }  # fmt: skip
 
 
-def _release_problem(case, seed, excess, wiggle, h):
-    """Dense-output rows whose stuck reaction peaks at (1 + excess) times the static bound
-    (on a grid) somewhere in the step, for a case of RELEASE_CASES."""
+def _release_problem(case, seed, excess, wiggle, h, rows=5):
+    """Dense-output rows (``rows`` of them: 5 for DP5(4), 8 for DOP853) whose stuck
+    reaction peaks at (1 + excess) times the static bound (on a grid) somewhere in the
+    step, for a case of RELEASE_CASES."""
     model, modes, j = RELEASE_CASES[case]
     rng = np.random.default_rng(seed)
     m = model.n_state
-    rc = np.zeros((5, m))
+    rc = np.zeros((rows, m))
     scale = np.abs(model.static_bound[j]) / max(np.abs(model.stiffness).max(), 1.0)
     rc[0] = rng.normal(size=m) * scale
-    rc[1:] = rng.normal(size=(4, m)) * scale * np.array([[1.0], [wiggle], [wiggle], [wiggle]])
+    higher = np.array([[1.0]] + [[wiggle]] * (rows - 2))
+    rc[1:] = rng.normal(size=(rows - 1, m)) * scale * higher
     w = model.belt_velocity
     for i, s in enumerate(modes):
         col = 2 * int(np.flatnonzero(model.contacts[i])[0]) + 1
@@ -235,7 +240,7 @@ def _release_problem(case, seed, excess, wiggle, h):
         elif model.contacts[i, col // 2] == 1.0:
             # a unit contact row (model B): slip speed |v_r| in [0.3, 0.7] on the step
             rc[0, col] = w + s * 0.5
-            rc[1:, col] = rng.uniform(-0.05, 0.05, size=4)
+            rc[1:, col] = rng.uniform(-0.05, 0.05, size=rows - 1)
     # shift a position the reaction depends on, so that its peak meets the target
     theta = np.linspace(0.0, 1.0, 4001)
     lam = stick_reactions(model, 0.0 + theta * h, _dense_states(rc, theta), modes)[:, j]
@@ -255,7 +260,7 @@ def _release_problem(case, seed, excess, wiggle, h):
 GRID = 50_001  # brute-force grid of the release tests
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=90, deadline=None)
 @given(
     st.sampled_from(sorted(RELEASE_CASES)),
     st.integers(0, 2**32 - 1),
@@ -263,15 +268,18 @@ GRID = 50_001  # brute-force grid of the release tests
     st.floats(0.0, 3.0),
     st.floats(0.01, 0.3),
     st.floats(0.0, 100.0),
+    st.sampled_from([5, 8]),
 )
-@example("B, mass 1 stuck", 0, 0.0, 0.0, 0.25, 0.0)  # touches the bound at theta = 1
-def test_first_release_agrees_with_brute_force(case, seed, excess, wiggle, h, t):
+@example("B, mass 1 stuck", 0, 0.0, 0.0, 0.25, 0.0, 5)  # touches the bound at theta = 1
+@example("B, mass 1 stuck", 0, 0.0, 0.0, 0.25, 0.0, 8)
+def test_first_release_agrees_with_brute_force(case, seed, excess, wiggle, h, t, rows):
     """The first theta at which a stuck contact's |lambda| reaches mu0 F_N on the step
     (the engine's bound and Illinois root) is the first crossing that a grid of 5e4 points
-    finds on the oracle reaction (to the grid spacing). Nothing the grid sees beyond
-    round-off (1e-9 mu0 F_N) is missed, and a release the grid does not see is real (an
-    excursion narrower than its spacing)."""
-    model, modes, j, rc = _release_problem(case, seed, excess, wiggle, h)
+    finds on the oracle reaction (to the grid spacing), on DP5(4)'s dense output (5 rows)
+    and DOP853's (8). Nothing the grid sees beyond round-off (1e-9 mu0 F_N) is missed,
+    and a release the grid does not see is real (an excursion narrower than its
+    spacing)."""
+    model, modes, j, rc = _release_problem(case, seed, excess, wiggle, h, rows)
     bound = model.static_bound[j]
     theta_grid = np.linspace(0.0, 1.0, GRID)
     spacing = 1.0 / (GRID - 1)

@@ -170,8 +170,9 @@ def critical_points(work, n, tol):
                 work[n, count] = 1.0 if f_lo < 0.0 else 0.0
                 count += 1
             elif f_hi == 0.0 and 0.0 < hi < 1.0 and f_lo != 0.0:
-                # an exact zero at a root of the next derivative: a minimum if the
-                # function's slope is < 0 before it and > 0 on the next interval
+                # an exact zero at a root of the next derivative: a change from < 0 to
+                # > 0 (at level 1, a minimum of P) if negative before it and positive on
+                # the next interval
                 work[row, count] = hi
                 after = work[prev, i + 1] if i + 1 < n_prev else 1.0
                 rising = horner(work[level], deg, after) > 0.0
