@@ -79,14 +79,17 @@ class IntegratorOptions:
     """Tolerances, method and guards of :func:`chaosmeas.sim.engine.simulate`.
 
     ``method``: ``"DP54"`` (Dormand-Prince 5(4), the default) or ``"DOP853"``
-    (Dormand-Prince 8(5,3)); see :data:`METHODS`. At the default rtol 1e-10 DOP853 was
-    measured cheaper on the 11 bundled scenes (0.20 against 0.36 CPU s in all, every scene
-    as cheap or cheaper), on model A at eta = 2.1625 (482x against 239x scipy's
-    event-driven solve_ivp, benchmarks/results/bench_sim.txt) and on every model A case of
-    the work-precision diagram (docs/accuracy_vs_time.md), for 1-2x DP54's error at a given
-    rtol. DP54 stays the default: with DOP853 one hard case still fails (a touch within
-    round-off of a step boundary, docs/robustness.md), and every committed result would
-    have to be regenerated with it (the switch is :data:`DEFAULT_METHOD`).
+    (Dormand-Prince 8(5,3)); see :data:`METHODS`. Both locate every slip and stick event
+    on their dense output with the same guarantees, and every hard case of
+    docs/robustness.md is tested with both. At the default rtol 1e-10 DOP853 is the
+    cheaper one (benchmarks/results/bench_methods.txt): on the 11 bundled scenes, run as
+    ``chaosmeas simulate`` runs them, 0.85 against 1.61 CPU s in all (no scene dearer,
+    3.4-10x fewer step attempts, errors against an rtol 1e-13 reference 0.04-5x DP54's),
+    on the labelled set's generators at their rtol 1e-9 2.5 against 4.6 CPU s, and on
+    model A at eta = 2.1625 about twice DP54's periods per second (bench_sim.txt). DP54
+    stays the default for now: the Lyapunov exponents run the tangent in the DP5(4)
+    kernel only (``lyapunov`` refuses DOP853), and the committed results were made with
+    DP54 (the labelled set pins it; the switch is :data:`DEFAULT_METHOD`).
 
     ``h_max`` is further limited to 1/8 of the forcing period for forced models.
     ``max_events_per_time`` caps transitions per unit of model time (chattering/Zeno
