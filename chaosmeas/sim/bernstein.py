@@ -18,18 +18,17 @@ the events of any degree, with the semantics of the quartic's:
   :mod:`chaosmeas.sim.events`) and a grazing touch (an interior minimum in (0, touch_tol]
   reached from above touch_tol since the contact's last switch).
 
-:func:`slip_events` is the engine's dispatch by method: DP5(4)'s quartic or this path.
+The engine takes this path for DOP853 and DP5(4)'s quartic for DP5(4)
+(:func:`chaosmeas.sim.engine.integrate`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from numba.extending import overload
 
-from chaosmeas.sim.compiled import COMPILED_ONLY, INLINED_ONLY
-from chaosmeas.sim.events import first_slip_event, illinois_trial, illinois_update
-from chaosmeas.sim.integrator import DOP853, DP54
+from chaosmeas.sim.compiled import COMPILED_ONLY
+from chaosmeas.sim.events import illinois_trial, illinois_update
 
 
 @njit(cache=True, error_model="numpy")
@@ -285,32 +284,3 @@ def first_slip_event_poly(
             theta_event = theta_j
             contact = j
     return theta_event, contact
-
-
-def slip_events(scheme, g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol_theta, work):
-    """Earliest slip event of the step for the engine's method ``scheme``: DP5(4)'s
-    quartic (:func:`chaosmeas.sim.events.first_slip_event`) or the general-degree path
-    (:func:`first_slip_event_poly`). Compiled dispatch."""
-    raise NotImplementedError("compiled code only")
-
-
-@overload(slip_events, inline="always", jit_options=INLINED_ONLY)
-def _slip_events(scheme, g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol_theta, work):
-    tag = getattr(scheme, "instance_class", None)
-    if tag is DP54:
-
-        def impl(scheme, g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol_theta, work):
-            return first_slip_event(
-                g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol_theta
-            )
-
-        return impl
-    if tag is DOP853:
-
-        def impl(scheme, g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol_theta, work):
-            return first_slip_event_poly(
-                g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol_theta, work
-            )
-
-        return impl
-    return None

@@ -48,25 +48,6 @@ COMPILED_ONLY = {
 }
 
 
-#: numba options (``jit_options``) of an ``@overload(..., inline="always")`` implementation.
-#: numba compiles such an implementation in full once (typing, lowering, LLVM, the CPython
-#: wrapper) only to learn its signature, then types it again and inlines its IR into the
-#: caller: the compiled code itself is never run nor cached. Without the wrappers and
-#: without LLVM optimisation (``_dbg_optnone``, which numba passes on to no callee) that
-#: discarded compile is cheaper, but only by 0.4 s of a first ``simulate model_a``'s 27 s
-#: (benchmarks/compile_profile.py, the implementations' exclusive CPU s 2.10 -> 1.70):
-#: most of their cost is numba's typing, done twice. Selecting the method by a branch
-#: numba prunes before typing, as ``partial_stick`` in :func:`chaosmeas.sim.engine.integrate`,
-#: with no overload at all, took a first run from 30 to 23 s CPU in an experiment (DP5(4)'s
-#: functions called directly from the driver, model A's periods/s unchanged).
-INLINED_ONLY = {
-    "error_model": "numpy",
-    "no_cpython_wrapper": True,
-    "no_cfunc_wrapper": True,
-    "_dbg_optnone": True,
-}
-
-
 def needs_compilation(kernel, args: tuple | None = None) -> bool:
     """True when ``kernel`` (a numba dispatcher) will be compiled on its next call: it has
     no compiled signature in this process and its on-disk cache holds no entry for the
@@ -167,7 +148,6 @@ def announce_compilation(*kernels, stream: TextIO | None = None) -> bool:
 
 __all__ = [
     "COMPILED_ONLY",
-    "INLINED_ONLY",
     "announce_compilation",
     "needs_compilation",
     "refresh_if_sources_changed",

@@ -43,7 +43,7 @@ from numba import njit
 
 from chaosmeas.errors import InputError, SimulationError
 from chaosmeas.sim import bernstein, dop853, dynamics, events, integrator, observe
-from chaosmeas.sim.bernstein import poly_scratch, slip_events
+from chaosmeas.sim.bernstein import first_slip_event_poly, poly_scratch
 from chaosmeas.sim.compiled import COMPILED_ONLY, announce_compilation, refresh_if_sources_changed
 from chaosmeas.sim.dynamics import (
     KernelModel,
@@ -60,21 +60,24 @@ from chaosmeas.sim.dynamics import (
     update_phase,
 )
 from chaosmeas.sim.events import (
+    first_slip_event,
     first_stuck_release,
     new_scratch,
     stuck_breakaway,
 )
 from chaosmeas.sim.integrator import (
+    DP_DENSE_ROWS,
+    DP_STAGES,
     IntegratorOptions,
     Tolerances,
-    accept_dense,
+    attempt_step,
     dense_value,
+    fill_dense,
     kernel_tolerances,
     linear_dense,
+    new_stepper,
+    next_step_size,
     scheme,
-    step_size,
-    step_workspace,
-    try_step,
 )
 from chaosmeas.sim.models import friction
 from chaosmeas.sim.models.paper import StickSlipModel
@@ -281,8 +284,8 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
     mdl: :class:`~chaosmeas.sim.dynamics.KernelModel`, tol:
     :class:`~chaosmeas.sim.integrator.Tolerances`, run: :class:`RunState`, rec and log:
     the observers' buffers, stop: :class:`Stop`, method: the Runge-Kutta method's tag
-    (:func:`chaosmeas.sim.integrator.scheme`; its type picks the stepper, the dense output
-    and the slip-event search at compile time, one compiled kernel per method),
+    (:func:`chaosmeas.sim.integrator.scheme`: None for DP5(4), whose kernel numba compiles
+    without DOP853's stepper, dense output and slip-event search, a DOP853 tag otherwise),
     partial_stick: True when some set of stuck contacts leaves a degree of freedom free
     (model B with one mass stuck), None when stuck contacts always hold every degree of
     freedom (model A, the violin model, the beams: that phase is solved in closed form);
@@ -307,9 +310,13 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
     k = modes.size
     m = y.size
     n = m // 2
-    stepper = step_workspace(method, m)
+    if method is None:  # DP5(4); every "method is None" is a compile-time branch
+        stepper = new_stepper(m, DP_STAGES, DP_DENSE_ROWS)
+        fsal = DP_STAGES - 1
+    else:
+        stepper = new_stepper(m, dop853.DOP_STAGES_DENSE, dop853.DOP_DENSE_ROWS)
+        fsal = method.fsal
     ks, y_stage, y_new, rc = stepper.ks, stepper.y_stage, stepper.y_new, stepper.dense
-    fsal = method.fsal
     poly = poly_scratch(rc.shape[0])
     phase = new_phase(n, k)
     lin, drive, const, slip_dir = phase.lin, phase.drive, phase.const, phase.slip_dir
@@ -372,10 +379,17 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
             return ERR_UNDERFLOW
         if phase_stale(phase_modes, modes):
             update_phase(mdl, phase, modes, mask, partial_stick)
-        err = try_step(
-            method, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-            y_stage, y_new, 0 if need_k1 else 1, rtol, atol,
-        )  # fmt: skip
+        first_stage = 0 if need_k1 else 1
+        if method is None:
+            err = attempt_step(
+                g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+                y_stage, y_new, first_stage, rtol, atol,
+            )  # fmt: skip
+        else:
+            err = dop853.attempt_step(
+                g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+                y_stage, y_new, first_stage, rtol, atol,
+            )  # fmt: skip
         need_k1 = False
         counters[C_STEPS] += 1
         steps_this_call += 1
@@ -386,7 +400,10 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
             counters[C_REJECTED] += 1
             rejected = True
             continue
-        h_next = step_size(method, err, h, clock[CLOCK_FACOLD], rejected, clock[CLOCK_HACC])
+        if method is None:
+            h_next = next_step_size(err, h, clock[CLOCK_FACOLD])
+        else:
+            h_next = dop853.next_step_size(err, h, rejected, clock[CLOCK_FACOLD], clock[CLOCK_HACC])
         if err > 1.0:
             clock[CLOCK_H] = h_next
             counters[C_REJECTED] += 1
@@ -400,16 +417,22 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
                 return ERR_STIFF
         else:
             counters[C_SMALL_STEPS] = 0
-        accept_dense(
-            method, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-            y_stage, y_new, rc,
-        )  # fmt: skip
-
-        # ---- events: slip contacts exactly on their polynomial, stuck ones on a bound
-        # of their reaction along the dense output (both up to the first slip event)
-        theta_event, contact = slip_events(
-            method, g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h, poly
-        )
+        # ---- dense output; events: slip contacts exactly on their polynomial (DP5(4)'s
+        # quartic in closed form, DOP853's through its Bernstein form), stuck ones on a
+        # bound of their reaction along the dense output (both up to the first slip event)
+        if method is None:
+            fill_dense(y, h, ks, y_new, rc)
+            theta_event, contact = first_slip_event(
+                g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
+            )
+        else:
+            dop853.fill_dense(
+                g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+                y_stage, y_new, rc,
+            )  # fmt: skip
+            theta_event, contact = first_slip_event_poly(
+                g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h, poly
+            )
         if partial_stick is not None:  # a compile-time branch: see the docstring
             if mask != 0:
                 theta_stuck, stuck = first_stuck_release(

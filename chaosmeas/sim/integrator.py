@@ -12,10 +12,9 @@ assembled vector field of the current phase (:func:`chaosmeas.sim.dynamics.phase
 
 The second method, DOP853 (:mod:`chaosmeas.sim.dop853`, 8th order, 7th-order dense output
 in the same nested form with eight rows), is chosen by ``IntegratorOptions.method``. The
-engine's kernel takes the method as a :class:`Scheme` tag whose *type* (:class:`DP54` or
-:class:`DOP853`) selects the stepper at compile time through the dispatchers below
-(:func:`step_workspace`, :func:`try_step`, :func:`step_size`, :func:`accept_dense`), so a
-run compiles only the kernel of its own method.
+engine's kernel takes the method as an argument that is None for DP5(4) and a
+:class:`DOP853` tag otherwise (:func:`scheme`), and selects the stepper by branches numba
+prunes before typing, one compiled kernel per method.
 """
 
 from __future__ import annotations
@@ -26,11 +25,10 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
-from numba.extending import overload
 
 from chaosmeas.errors import InputError
 from chaosmeas.sim import dop853
-from chaosmeas.sim.compiled import COMPILED_ONLY, INLINED_ONLY
+from chaosmeas.sim.compiled import COMPILED_ONLY
 from chaosmeas.sim.dynamics import phase_field
 
 # Dormand-Prince 5(4) tableau (Dormand & Prince 1980; Hairer, Norsett & Wanner, II.5)
@@ -166,9 +164,10 @@ class Stepper(NamedTuple):
 
 
 @njit(cache=True, error_model="numpy")
-def new_stepper(m):
-    """Workspace of :class:`Stepper` for a state of m entries."""
-    return Stepper(np.empty((DP_STAGES, m)), np.empty(m), np.empty(m), np.zeros((DP_DENSE_ROWS, m)))
+def new_stepper(m, stages, dense_rows):
+    """Workspace of :class:`Stepper` for a state of m entries and a method of ``stages``
+    stage rows and ``dense_rows`` dense-output rows (DP5(4): DP_STAGES, DP_DENSE_ROWS)."""
+    return Stepper(np.zeros((stages, m)), np.empty(m), np.empty(m), np.zeros((dense_rows, m)))
 
 
 @njit(cache=True, error_model="numpy")
@@ -284,136 +283,31 @@ def fill_dense(y, h, ks, y_new, rc):
 # the method as a compile-time choice
 
 
-class DP54(NamedTuple):
-    """Tag of Dormand-Prince 5(4) for the kernel: its stage rows and FSAL row."""
-
-    stages: np.int64
-    fsal: np.int64
-
-
 class DOP853(NamedTuple):
-    """Tag of DOP853 for the kernel: its stage rows (with the dense output's) and FSAL row."""
+    """The kernel's argument ``method`` for DOP853: its stage rows (with the dense
+    output's) and FSAL row. DP5(4) is ``None`` (see :func:`scheme`)."""
 
     stages: np.int64
     fsal: np.int64
 
 
-Scheme = DP54 | DOP853
+def scheme(method: str) -> DOP853 | None:
+    """The kernels' argument ``method`` for the method named ``method`` (a key of
+    :data:`METHODS`): None for DP5(4), a :class:`DOP853` tag for DOP853.
 
-
-def scheme(method: str) -> Scheme:
-    """The kernel's tag of the method named ``method`` (a key of :data:`METHODS`)."""
+    The compiled drivers (:func:`chaosmeas.sim.engine.integrate`,
+    :func:`chaosmeas.sim.tangent.integrate_tangent`) dispatch by statements
+    ``if method is None: <DP5(4)> else: <DOP853>``, and numba's dead-branch pruning, which
+    runs before typing, resolves ``x is None`` only for an argument typed None: the
+    DP5(4) kernel is compiled without a line of DOP853's, while the DOP853 kernel also
+    types DP5(4)'s branches it never runs. Measured (first ``simulate`` of model A in a
+    fresh process, CPU s of the compile): DP5(4) 23.9 and DOP853 32.8 with DP5(4) the
+    None, DP5(4) 35.5 and DOP853 31.0 the other way round (the overload dispatchers this
+    replaced: DOP853 44.8), so DP5(4) is the None whichever method is the default. A
+    ternary or an attribute read of None is not pruned: every site is an ``if`` statement
+    on ``method`` itself."""
     if method == "DP54":
-        return DP54(np.int64(DP_STAGES), np.int64(DP_STAGES - 1))
+        return None
     if method == "DOP853":
         return DOP853(np.int64(dop853.DOP_STAGES_DENSE), np.int64(dop853.DOP_FSAL))
     raise InputError(f"integrator method {method!r} is unknown; choose one of {', '.join(METHODS)}")
-
-
-def _tag(scheme_type) -> type | None:
-    return getattr(scheme_type, "instance_class", None)
-
-
-def step_workspace(scheme, m):
-    """The :class:`Stepper` of ``scheme`` for a state of m entries (compiled dispatch)."""
-    raise NotImplementedError("compiled code only")
-
-
-def try_step(
-    scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-    y_stage, y_new, first_stage, rtol, atol,
-):  # fmt: skip
-    """One step of ``scheme`` (:func:`attempt_step` / :func:`chaosmeas.sim.dop853.attempt_step`);
-    the scaled error norm (compiled dispatch)."""
-    raise NotImplementedError("compiled code only")
-
-
-def step_size(scheme, err, h, facold, rejected, h_acc):
-    """The next step size of ``scheme``'s control; facold: the error of the last accepted
-    step, h_acc its size (0: none, or the motion switched since), ``rejected``: the attempt
-    before this one was rejected (compiled dispatch; DP5(4) uses facold only)."""
-    raise NotImplementedError("compiled code only")
-
-
-def accept_dense(
-    scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-    y_stage, y_new, rc,
-):  # fmt: skip
-    """Dense-output rows of an accepted step of ``scheme`` (DOP853 evaluates its last and
-    extra stages here; compiled dispatch)."""
-    raise NotImplementedError("compiled code only")
-
-
-@overload(step_workspace, inline="always", jit_options=INLINED_ONLY)
-def _step_workspace(scheme, m):
-    if _tag(scheme) is DP54:
-        return lambda scheme, m: new_stepper(m)
-    if _tag(scheme) is DOP853:
-        return lambda scheme, m: Stepper(
-            np.zeros((dop853.DOP_STAGES_DENSE, m)),
-            np.empty(m),
-            np.empty(m),
-            np.zeros((dop853.DOP_DENSE_ROWS, m)),
-        )
-    return None
-
-
-@overload(try_step, inline="always", jit_options=INLINED_ONLY)
-def _try_step(
-    scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-    y_stage, y_new, first_stage, rtol, atol,
-):  # fmt: skip
-    stepper = {DP54: attempt_step, DOP853: dop853.attempt_step}.get(_tag(scheme))
-    if stepper is None:
-        return None
-
-    def impl(
-        scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-        y_stage, y_new, first_stage, rtol, atol,
-    ):  # fmt: skip
-        return stepper(
-            g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-            y_stage, y_new, first_stage, rtol, atol,
-        )  # fmt: skip
-
-    return impl
-
-
-@overload(step_size, inline="always", jit_options=INLINED_ONLY)
-def _step_size(scheme, err, h, facold, rejected, h_acc):
-    if _tag(scheme) is DP54:
-        return lambda scheme, err, h, facold, rejected, h_acc: next_step_size(err, h, facold)
-    if _tag(scheme) is DOP853:
-        return lambda scheme, err, h, facold, rejected, h_acc: dop853.next_step_size(
-            err, h, rejected, facold, h_acc
-        )
-    return None
-
-
-@overload(accept_dense, inline="always", jit_options=INLINED_ONLY)
-def _accept_dense(
-    scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-    y_stage, y_new, rc,
-):  # fmt: skip
-    if _tag(scheme) is DP54:
-
-        def impl(
-            scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y,
-            ks, y_stage, y_new, rc,
-        ):  # fmt: skip
-            fill_dense(y, h, ks, y_new, rc)
-
-        return impl
-    if _tag(scheme) is DOP853:
-
-        def impl(
-            scheme, g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y,
-            ks, y_stage, y_new, rc,
-        ):  # fmt: skip
-            dop853.fill_dense(
-                g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-                y_stage, y_new, rc,
-            )  # fmt: skip
-
-        return impl
-    return None

@@ -334,7 +334,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
     k = modes.size
     m = y.size
     n = m // 2
-    stepper = new_stepper(m)
+    stepper = new_stepper(m, DP_STAGES, DP_DENSE_ROWS)
     ks, y_stage, y_new, rc = stepper.ks, stepper.y_stage, stepper.y_new, stepper.dense
     phase = new_phase(n, k)
     lin, drive, const, slip_dir = phase.lin, phase.drive, phase.const, phase.slip_dir
