@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -46,16 +47,18 @@ def test_eq19_slopes_are_the_derivative_of_the_map():
         assert math.log(abs(up - down) / (2 * step)) == pytest.approx(log_slope, abs=1e-6)
 
 
-def test_eq19_error_against_the_full_simulation_is_first_order_in_u0():
+@pytest.mark.parametrize("method", ["DP54", "DOP853"])
+def test_eq19_error_against_the_full_simulation_is_first_order_in_u0(method):
     """eq. (19) drops the forced slip response (order u0): halving u0 halves the error
-    of the next breakaway time against the exact map."""
+    of the next breakaway time against the exact map (of either engine method)."""
     phases = np.linspace(0.0, 2 * math.pi / 2.1, 5)[:-1]
+    tight = dataclasses.replace(TIGHT, method=method)
     errors = []
     for u0 in (0.1, 0.05):
         model = model_a(1.0, 10.0, 1.0, LAW_I, u0=u0, eta=2.1)
         params = eq19_parameters(model)
         diff = [
-            breakaway_return(model, t, TIGHT) - eq19_iterates(params, t, 1)[0][1] for t in phases
+            breakaway_return(model, t, tight) - eq19_iterates(params, t, 1)[0][1] for t in phases
         ]
         errors.append(np.max(np.abs(diff)))
     assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.15)

@@ -294,11 +294,11 @@ def test_every_compiled_function_of_the_engine_is_guarded_against_stale_callers(
 
 
 def test_lyapunov_takes_the_integrator_option(capsys):
-    # the tangent runs inside the DP5(4) kernel (sim/tangent.py): DOP853 is refused with a
-    # clear message instead of being replaced silently
+    # the tangent runs inside the engine's step loop with the engine's method
+    # (sim/tangent.py): both methods give lambda1, an unknown one is refused
     argv = ["lyapunov", "model_a", "--periods", "20", "--transient", "5", "--blocks", "2"]
-    assert main([*argv, "--integrator", "DP54"]) == 0
-    assert "lambda" in capsys.readouterr().out.lower()
-    assert main([*argv, "--integrator", "DOP853"]) == 2
-    assert "DP54 only" in capsys.readouterr().err
+    for method in ("DP54", "DOP853"):
+        assert main([*argv, "--integrator", method]) == 0
+        assert "lambda" in capsys.readouterr().out.lower()
     assert main([*argv, "--integrator", "RK4"]) == 2
+    assert "RK4" in capsys.readouterr().err

@@ -3,6 +3,7 @@ Benettin spectrum, and the two independent checks of issue 5."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -129,25 +130,28 @@ def test_breakaway_saltation_with_moving_surface_matches_the_engine_flow():
 # check (1): model A's exact breakaway map
 
 
+@pytest.mark.parametrize("method", ["DP54", "DOP853"])
 @pytest.mark.parametrize("eta", [0.93, 2.1])
-def test_saltation_lambda1_equals_exact_breakaway_map_exponent(eta):
+def test_saltation_lambda1_equals_exact_breakaway_map_exponent(eta, method):
     """Every cycle of model A sticks (checked below), so the dynamics are the 1-D map of
     the breakaway time. Between two breakaways t_0 and t_N the tangent vector (along x1,
     the only direction left after a stick) grows by prod F'(t_j) * c_N / c_0, where
     c = |d lambda/dt| = |w_belt + u0 eta sin(eta t)| converts a shift of the breakaway time
-    into a shift of x1. So lambda1 * T = sum log|F'| + log(c_N / c_0) exactly."""
+    into a shift of x1. So lambda1 * T = sum log|F'| + log(c_N / c_0) exactly. With either
+    engine method (map and tangent alike)."""
     model = _model_a(eta)
     period = 2 * math.pi / eta
-    warm = simulate(model, [0.0, 1.0], 600 * period, options=TIGHT)
+    tight = dataclasses.replace(TIGHT, method=method)
+    warm = simulate(model, [0.0, 1.0], 600 * period, options=tight)
     stuck_per_cycle = np.diff(warm.events.stick_onsets(0))
     breakaways = warm.events.breakaways(0)
     assert stuck_per_cycle.size > 100 and breakaways.size > 100  # it keeps sticking
     t0 = float(breakaways[-1])
-    exact = exact_map_exponent(model, t0, 60, options=TIGHT)
+    exact = exact_map_exponent(model, t0, 60, options=tight)
     t_n = exact.times[-1]
     spectrum = lyapunov_spectrum(
         model, breakaway_state(model, t0), periods=(t_n - t0) / period, transient_periods=0,
-        options=TIGHT, t0=t0, n_blocks=4,
+        options=tight, t0=t0, n_blocks=4,
     )  # fmt: skip
     assert math.isinf(spectrum.exponents[1]) and spectrum.exponents[1] < 0
 

@@ -26,13 +26,18 @@ def _model_b(D: float = 0.04):
     return model_b(1.0, 20.0, 20.0, 2.0, 2.5, 1.0, D, 1.0, PAPER_LAW_II)
 
 
+METHODS = ("DP54", "DOP853")
+
+
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize(
     ("model", "y0", "t_end"),
     [(_model_a(), [0.0, 1.0], 60.0), (_model_b(), [0.0, 1.0, 0.0, 1.0], 80.0)],
 )
-def test_the_state_takes_exactly_the_engines_steps(model, y0, t_end):
-    run = tangent_run(model, y0, t_end, [t_end / 2, t_end])
-    engine = simulate(model, y0, t_end)
+def test_the_state_takes_exactly_the_engines_steps(model, y0, t_end, method):
+    options = IntegratorOptions(method=method)
+    run = tangent_run(model, y0, t_end, [t_end / 2, t_end], options=options)
+    engine = simulate(model, y0, t_end, options=options)
     assert engine.n_events > 10  # sticks, breakaways (and reversals) on the way
     np.testing.assert_array_equal(run.final_y, engine.final_y)
     assert (run.n_steps, run.n_rejected, run.n_events) == (
@@ -74,35 +79,98 @@ def _periodic_a_start():
     return model, breakaway_state(model, t0), t0
 
 
+@pytest.mark.parametrize(
+    ("method", "rtols", "first_bound", "fall"),
+    [("DP54", (1e-5, 1e-7, 1e-9), 1e-4, 20.0), ("DOP853", (1e-7, 1e-9, 1e-11), 1e-6, 10.0)],
+)
 @pytest.mark.parametrize("tangent_error", [False, True])
-def test_lambda1_error_falls_with_rtol(tangent_error):
+def test_lambda1_error_falls_with_rtol(tangent_error, method, rtols, first_bound, fall):
     """The tangent carries the engine's accuracy: on model A's periodic orbit (eta 2.1)
     lambda1's error against the tightest run falls about as rtol does (measured, see
-    benchmarks/work_precision_lyapunov.py: 1e-6 at rtol 1e-6, 1e-10 at 1e-10)."""
+    benchmarks/work_precision_lyapunov.py: DP54 1e-6 at rtol 1e-6, 1e-10 at 1e-10).
+    DOP853 is checked at rtol 1e-7, 1e-9 and 1e-11, two decades apart: single rtols land
+    lucky or unlucky by 2x (measured over these 20 periods with the state-only control:
+    1.7e-6 at rtol 1e-5, 6.0e-7 at 1e-6, 1.3e-7 at 1e-7, 8.7e-10 at 1e-8, 1.9e-9 at 1e-9,
+    2.8e-10 at 1e-10, 1.0e-11 at 1e-11)."""
     model, y0, t0 = _periodic_a_start()
 
     def lambda1(rtol):
-        options = IntegratorOptions(rtol=rtol, atol=rtol / 100, event_tol=rtol / 10)
+        options = IntegratorOptions(rtol=rtol, atol=rtol / 100, event_tol=rtol / 10, method=method)
         return lyapunov_spectrum(
             model, y0, periods=20, transient_periods=0, t0=t0, options=options, n_blocks=2,
             tangent_error=tangent_error,
         ).lambda1  # fmt: skip
 
     reference = lambda1(1e-12)
-    errors = [abs(lambda1(rtol) - reference) for rtol in (1e-5, 1e-7, 1e-9)]
-    assert errors[0] < 1e-4
-    assert errors[1] < errors[0] / 20
-    assert errors[2] < errors[1] / 20
+    errors = [abs(lambda1(rtol) - reference) for rtol in rtols]
+    assert errors[0] < first_bound
+    assert errors[1] < errors[0] / fall
+    assert errors[2] < errors[1] / fall
 
 
-def test_tangent_error_control_costs_steps_and_agrees():
+@pytest.mark.parametrize(("method", "rtol"), [("DP54", 1e-8), ("DOP853", 3e-8)])
+def test_tangent_error_control_costs_steps_and_agrees(method, rtol):
+    """The two controls agree to the tangent's error under the state-only one: DOP853's
+    larger steps leave it larger (measured log R_00 8.6e-9 relative apart over these 30
+    time units, DP54 2.0e-9)."""
     model, y0, t0 = _periodic_a_start()
+    options = IntegratorOptions(method=method)
     runs = [
-        tangent_run(model, y0, t0 + 30.0, [t0 + 30.0], t0=t0, tangent_error=flag)
+        tangent_run(model, y0, t0 + 30.0, [t0 + 30.0], t0=t0, tangent_error=flag, options=options)
         for flag in (False, True)
     ]
     assert runs[1].n_steps > runs[0].n_steps
-    np.testing.assert_allclose(runs[0].log_r, runs[1].log_r, rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(runs[0].log_r, runs[1].log_r, rtol=rtol, atol=1e-9)
+
+
+def test_dop853_and_dp54_give_the_same_lambda1_on_the_periodic_orbit():
+    """Model A at eta = 2.1 (periodic): the two methods' tangents agree to their accuracy
+    at the default tolerances (measured 2.1e-10 apart over these 60 periods; errors of
+    1e-10 (DP54) and 4e-10 (DOP853) at rtol 1e-10 in benchmarks/work_precision_lyapunov.py),
+    far inside the stated uncertainty (0.024 here)."""
+    model, y0, t0 = _periodic_a_start()
+    spectra = [
+        lyapunov_spectrum(
+            model,
+            y0,
+            periods=60,
+            transient_periods=0,
+            t0=t0,
+            n_blocks=4,
+            options=IntegratorOptions(method=method),
+        )
+        for method in METHODS
+    ]
+    assert spectra[0].lambda1 < 0
+    assert abs(spectra[0].lambda1 - spectra[1].lambda1) < 1e-8
+    assert abs(spectra[0].lambda1 - spectra[1].lambda1) < 1e-3 * min(s.uncertainty for s in spectra)
+    assert [s.classification for s in spectra] == ["periodic", "periodic"]
+    assert all(math.isinf(s.exponents[1]) for s in spectra)
+
+
+def test_dop853_and_dp54_agree_on_the_chaotic_model_b_within_their_errors():
+    """Model B at D = 0.04 is chaotic (lambda1 ~ +0.018): the two methods take different
+    steps, so their trajectories part after a few Lyapunov times and the finite-time
+    exponents differ as two realisations do; they agree within the stated uncertainties
+    and both classify the orbit as chaotic, with the trivial exponent near 0."""
+    model = _model_b(0.04)
+    spectra = [
+        lyapunov_spectrum(
+            model,
+            [0.0, 1.0, 0.0, 1.0],
+            periods=600,
+            transient_periods=100,
+            options=IntegratorOptions(method=method),
+        )
+        for method in METHODS
+    ]
+    assert [s.classification for s in spectra] == ["chaotic", "chaotic"]
+    assert abs(spectra[0].lambda1 - spectra[1].lambda1) <= (
+        spectra[0].uncertainty + spectra[1].uncertainty
+    )
+    for s in spectra:
+        assert abs(s.exponents[0]) < 1e-3
+        assert 0.01 < s.lambda1 < 0.03
 
 
 def test_sample_times_outside_the_run_are_refused():

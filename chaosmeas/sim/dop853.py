@@ -588,7 +588,6 @@ def fill_dense(
     """Dense-output rows rc (CONTD8, module docstring) of the accepted step from y to
     y_new: evaluates the last stage f(t + h, y_new) into ks[DOP_FSAL] (the next step's
     first) and the three extra stages 13..15."""
-    m = y.size
     cos_a = math.cos(eta * t) if eta != 0.0 else 1.0  # autonomous: no forcing to shift
     sin_a = math.sin(eta * t) if eta != 0.0 else 0.0
     cos_t = shifted_cos(cos_a, sin_a, eta * t, eta * h) if eta != 0.0 else 0.0
@@ -598,7 +597,15 @@ def fill_dense(
     for st in range(DOP_FSAL + 1, DOP_STAGES_DENSE):
         _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
                y_stage, st, cos_a, sin_a)  # fmt: skip
-    for i in range(m):
+    dense_rows(y, h, ks, y_new, rc)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def dense_rows(y, h, ks, y_new, rc):
+    """The CONTD8 rows rc of the step from y to y_new from its 16 stage derivatives ks (the
+    last and extra ones evaluated): linear in (y, y_new, ks), so the tangent columns of
+    :mod:`chaosmeas.sim.tangent` get theirs from their own stages through it too."""
+    for i in range(y.size):
         dy = y_new[i] - y[i]
         bspl = h * ks[0, i] - dy
         rc[0, i] = y[i]

@@ -31,7 +31,7 @@ import numpy as np
 from chaosmeas.errors import InputError
 from chaosmeas.sim.engine import IntegratorOptions, simulate
 from chaosmeas.sim.models.paper import StickSlipModel
-from chaosmeas.sim.tangent import check_tangent_method, tangent_run
+from chaosmeas.sim.tangent import tangent_run
 
 UNIT = "per unit nondimensional time"
 # how many points of the running estimate to keep
@@ -157,7 +157,6 @@ def lyapunov_spectrum(
     period = _period(model)
     transient = transient_periods * period
     options = options or IntegratorOptions()
-    check_tangent_method(options)  # before the warm-up, not after it
     y = np.asarray(y0, dtype=np.float64)
     t_start = float(t0)
     if transient > 0:

@@ -299,9 +299,7 @@ def lyapunov_after(
     the spectrum's notes say so.
     """
     from chaosmeas.sim.lyapunov import lyapunov_spectrum
-    from chaosmeas.sim.tangent import check_tangent_method
 
-    check_tangent_method(options or IntegratorOptions())  # before the warm-up
     t, y = warm_up(model, y0, transient, section=section, options=options)
     spectrum = lyapunov_spectrum(
         model, y, periods=periods, transient_periods=0.0, t0=t, options=options,

@@ -5,17 +5,23 @@ dQ/dt = J(y(t), modes) Q (Jacobians of :mod:`chaosmeas.sim.variational`) along t
 engine's trajectory. Here they are integrated inside one compiled driver together with
 the state, with the engine's own parts:
 
-* the state takes exactly the engine's steps (:func:`chaosmeas.sim.integrator.attempt_step`,
-  the same step-size control :func:`~chaosmeas.sim.integrator.next_step_size`, the same
-  events on the same dense output and the same closed-form stick phases), so its
-  trajectory is the one :func:`chaosmeas.sim.engine.simulate` computes;
+* the state takes exactly the engine's steps with the engine's method, DP5(4)
+  (:mod:`chaosmeas.sim.integrator`) or DOP853 (:mod:`chaosmeas.sim.dop853`): the same
+  stepper, step-size control and dense output, the same events on it (DOP853's through
+  :mod:`chaosmeas.sim.bernstein`) and the same closed-form stick phases, so its trajectory
+  is the one :func:`chaosmeas.sim.engine.simulate` computes;
 * the tangent columns take the same Runge-Kutta stages: the stage derivative of a column
   is J(y_s) Q_s with y_s the state's stage value, i.e. the Runge-Kutta method applied to
   the augmented system (y, Q) (Hairer, Norsett & Wanner, *Solving ODEs I*, II.5 and the
-  variational equation I.14). Their dense output is the state's continuous extension
-  applied column by column (:func:`~chaosmeas.sim.integrator.fill_dense`);
-* optionally (``tangent_error``) the tangent columns enter the error norm too (Hairer's
-  err over all m + m k components, the columns being orthonormal after every step);
+  variational equation I.14): DP5(4)'s seven stages, or DOP853's twelve with its weights
+  b (its three extra dense-output stages and the last one f(t + h, y_new) likewise, for
+  the tangent's 7th-order dense output). Their dense output is the state's continuous
+  extension applied column by column (:func:`tangent_dense_dp54`,
+  :func:`tangent_dense_dop853`);
+* optionally (``tangent_error``) the tangent columns enter the error norm too (the
+  method's own norm over all m + m k components, the columns being orthonormal after
+  every step: Hairer's err of DOPRI5, or DOP853's |h| E5^2 / sqrt(N (E5^2 + 0.01 E3^2))
+  with the sums E5^2, E3^2 over state and columns, see :mod:`chaosmeas.sim.dop853`);
 * at every located transition Q <- S Q with the saltation matrix S (Mueller 1995; Leine &
   Nijmeijer 2004, eq. 7.23) of :func:`chaosmeas.sim.variational.saltation`;
 * Gram-Schmidt (modified, twice) at the end of every step and at every event, log R_ii
@@ -24,7 +30,10 @@ the state, with the engine's own parts:
   the samples do not cut the steps.
 
 The tableau enters the tangent stages only through the arrays (A, b, e) handed to
-:func:`tangent_stages`, so another explicit Runge-Kutta pair plugs in with its own rows.
+:func:`tangent_stages` and :func:`tangent_update`. The driver takes the engine's method
+argument (:func:`chaosmeas.sim.integrator.scheme`: None for DP5(4)) and selects each
+method's functions as the engine does, by ``if method is None:`` statements numba prunes
+before typing, one compiled driver per method.
 
 A stick makes S singular: the column that collapses there (|R_ii| below COLLAPSE_TOL
 times the size of S) is dropped (exponent minus infinity). For an autonomous model the
@@ -41,8 +50,19 @@ import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError, SimulationError
-from chaosmeas.sim import dynamics, events, integrator, variational
+from chaosmeas.sim import bernstein, dop853, dynamics, events, integrator, variational
+from chaosmeas.sim.bernstein import first_slip_event_poly, poly_scratch
 from chaosmeas.sim.compiled import COMPILED_ONLY, announce_compilation, refresh_if_sources_changed
+from chaosmeas.sim.dop853 import (
+    DOP_A,
+    DOP_B,
+    DOP_E3,
+    DOP_E5,
+    DOP_FSAL,
+    DOP_STAGES,
+    DOP_STAGES_DENSE,
+    dense_rows,
+)
 from chaosmeas.sim.dynamics import (
     decide_initial_modes,
     forces,
@@ -88,6 +108,7 @@ from chaosmeas.sim.integrator import (
     fill_dense,
     new_stepper,
     next_step_size,
+    scheme,
 )
 from chaosmeas.sim.models import friction
 from chaosmeas.sim.models.friction import dmu_slip
@@ -143,9 +164,11 @@ def phase_jacobian(g, fp, fcode, v0, vs, lin, slip_dir, modes, y, jac):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def tangent_stages(
-    g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, a, qt, kc, kq, q_stage, y_s, jac
-):
-    """Stage derivatives of the tangent columns for the step of size h from (y, Q).
+    g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, a, first, last, qt, kc, kq, q_stage,
+    y_s, jac,
+):  # fmt: skip
+    """Stage derivatives first..last-1 of the tangent columns for the step of size h from
+    (y, Q).
 
     g ... slip_dir: the model's contacts and friction law and the assembled phase's
     operators (see :func:`phase_jacobian`); ks: the state's stage derivatives of the same
@@ -153,8 +176,7 @@ def tangent_stages(
     kq[c, st] <- J(y_st) (Q_c + h sum_j a[st, j] kq[c, j]) with
     y_st = y + h sum_j a[st, j] ks[j] the state's stage value."""
     m = y.size
-    n_stages = ks.shape[0]
-    for st in range(n_stages):
+    for st in range(first, last):
         for i in range(m):
             acc = 0.0
             for prior in range(st):
@@ -175,23 +197,92 @@ def tangent_stages(
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def tangent_update(h, qt, kc, kq, b, e, q_new, rtol, atol):
-    """q_new[c] <- Q_c + h sum_j b[j] kq[c, j]; returns the sum of the squared scaled
-    errors h sum_j e[j] kq[c, j] / (atol + rtol max(|Q|, |Q_new|)) over the columns."""
+def tangent_update(h, qt, kc, kq, b, q_new):
+    """q_new[c] <- Q_c + h sum_j b[j] kq[c, j] over the weights b of the solution."""
     m = qt.shape[1]
-    n_stages = kq.shape[1]
-    err2 = 0.0
     for c in range(kc):
         for i in range(m):
             acc = 0.0
-            est = 0.0
-            for st in range(n_stages):
+            for st in range(b.size):
                 acc += b[st] * kq[c, st, i]
-                est += e[st] * kq[c, st, i]
             q_new[c, i] = qt[c, i] + h * acc
-            scale = atol + rtol * max(abs(qt[c, i]), abs(q_new[c, i]))
-            err2 += (h * est / scale) ** 2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def scaled_error_sum(err2, q, kq, e, factor, q_new, rtol, atol):
+    """err2 + sum_i (factor sum_s e[s] kq[s, i] / sc_i)^2 with sc_i = atol + rtol
+    max(|q_i|, |q_new,i|): the squared error estimate of one vector (the state or a
+    tangent column) of a step, scaled as the engine scales the state's, for the error row
+    e, added term by term to the running sum err2."""
+    for i in range(q.size):
+        est = 0.0
+        for st in range(e.size):
+            est += e[st] * kq[st, i]
+        scale = atol + rtol * max(abs(q[i]), abs(q_new[i]))
+        err2 += (factor * est / scale) ** 2
     return err2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def tangent_step_dp54(g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, y_new, qt, kc, kq,
+                      q_new, q_stage, y_s, jac, err_state, tangent_error, rtol, atol):  # fmt: skip
+    """The tangent columns' part of a DP5(4) step after the state's (stages ks, y_new, its
+    error norm err_state): kq <- the columns' stage derivatives, q_new <- the columns at
+    t + h. Returns the norm the step control takes: err_state, or with ``tangent_error``
+    Hairer's err over the state and the columns."""
+    tangent_stages(g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, DP_A, 0, DP_STAGES,
+                   qt, kc, kq, q_stage, y_s, jac)  # fmt: skip
+    tangent_update(h, qt, kc, kq, DP_B, q_new)
+    if not tangent_error:
+        return err_state
+    # Hairer's err of DOPRI5, sqrt(sum / N), over the state's m and the columns' m kc entries
+    m = y.size
+    err2 = 0.0
+    for c in range(kc):
+        err2 = scaled_error_sum(err2, qt[c], kq[c], DP_E, h, q_new[c], rtol, atol)
+    return math.sqrt((err_state * err_state * m + err2) / (m + m * kc))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def tangent_step_dop853(g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, y_new, qt, kc,
+                        kq, q_new, q_stage, y_s, jac, err_state, tangent_error, rtol,
+                        atol):  # fmt: skip
+    """The tangent columns' part of a DOP853 step, as :func:`tangent_step_dp54`: the
+    twelve stages of the step, the 8th-order weights b, and with ``tangent_error`` DOP853's
+    norm over the state and the columns."""
+    tangent_stages(g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, DOP_A, 0, DOP_STAGES,
+                   qt, kc, kq, q_stage, y_s, jac)  # fmt: skip
+    tangent_update(h, qt, kc, kq, DOP_B, q_new)
+    if not tangent_error:
+        return err_state
+    # DOP853's norm with the 5th- and 3rd-order sums over the state and the columns
+    err5 = scaled_error_sum(0.0, y, ks, DOP_E5, 1.0, y_new, rtol, atol)
+    err3 = scaled_error_sum(0.0, y, ks, DOP_E3, 1.0, y_new, rtol, atol)
+    for c in range(kc):
+        err5 = scaled_error_sum(err5, qt[c], kq[c], DOP_E5, 1.0, q_new[c], rtol, atol)
+        err3 = scaled_error_sum(err3, qt[c], kq[c], DOP_E3, 1.0, q_new[c], rtol, atol)
+    if err5 == 0.0 and err3 == 0.0:
+        return 0.0
+    return abs(h) * err5 / math.sqrt(y.size * (1 + kc) * (err5 + 0.01 * err3))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def tangent_dense_dp54(h, qt, kc, kq, q_new, rq):
+    """rq[c] <- the CONTD5 rows of column c over an accepted DP5(4) step."""
+    for c in range(kc):
+        fill_dense(qt[c], h, kq[c], q_new[c], rq[c])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def tangent_dense_dop853(g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, qt, kc, kq,
+                         q_new, rq, q_stage, y_s, jac):  # fmt: skip
+    """rq[c] <- the CONTD8 rows of column c over an accepted DOP853 step, after the
+    state's (:func:`chaosmeas.sim.dop853.fill_dense`: its last and extra stages are in
+    ks); the columns' last stage (row b: at y_new, Q_new) and three extra ones here."""
+    tangent_stages(g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, DOP_A, DOP_FSAL,
+                   DOP_STAGES_DENSE, qt, kc, kq, q_stage, y_s, jac)  # fmt: skip
+    for c in range(kc):
+        dense_rows(qt[c], h, kq[c], q_new[c], rq[c])
 
 
 @njit(**COMPILED_ONLY)
@@ -321,21 +412,30 @@ def _record_sums(q, kc, sums, scratch_q, scratch_sums, autonomous, flow_norm, md
 
 @njit(cache=True, error_model="numpy")
 def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_error,
-                      sums_out, k_out, stats, partial_stick):  # fmt: skip
+                      sums_out, k_out, stats, method, partial_stick):  # fmt: skip
     """Integrate the state y (modes ``modes``, both updated in place) from t0 to t_end
     with the tangent columns Q (start: identity, projected onto a stick), as the engine's
     :func:`~chaosmeas.sim.engine.integrate` does the state alone (same steps, events and
     stick phases). sums_out[i], k_out[i] <- the accumulated log R_ii and the number of
     columns left at the sample times s_t[i] (increasing, in (t0, t_end]). stats <-
-    (steps, rejected, events). partial_stick: as for the engine's kernel (None compiles
-    it without the stuck-release search, :func:`chaosmeas.sim.engine.partial_stick`).
+    (steps, rejected, events). method: the engine's method argument
+    (:func:`chaosmeas.sim.integrator.scheme`: None for DP5(4), a DOP853 tag otherwise;
+    one compiled driver per method, the DP5(4) one without DOP853's code);
+    partial_stick: as for the engine's kernel (None compiles it without the stuck-release
+    search, :func:`chaosmeas.sim.engine.partial_stick`).
     Returns (code, t): an engine code (DONE, ERR_*)."""
     rtol, atol, event_tol = tol.rtol, tol.atol, tol.event_tol
     k = modes.size
     m = y.size
     n = m // 2
-    stepper = new_stepper(m, DP_STAGES, DP_DENSE_ROWS)
+    if method is None:  # DP5(4); every "method is None" is a compile-time branch
+        stepper = new_stepper(m, DP_STAGES, DP_DENSE_ROWS)
+        fsal = DP_STAGES - 1
+    else:
+        stepper = new_stepper(m, DOP_STAGES_DENSE, dop853.DOP_DENSE_ROWS)
+        fsal = method.fsal
     ks, y_stage, y_new, rc = stepper.ks, stepper.y_stage, stepper.y_new, stepper.dense
+    poly = poly_scratch(rc.shape[0])
     phase = new_phase(n, k)
     lin, drive, const, slip_dir = phase.lin, phase.drive, phase.const, phase.slip_dir
     phase_modes = phase.modes
@@ -354,8 +454,8 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
     qt = np.zeros((m, m))
     q_new = np.zeros((m, m))
     q_event = np.zeros((m, m))
-    kq = np.zeros((m, DP_STAGES, m))
-    rq = np.zeros((m, DP_DENSE_ROWS, m))
+    kq = np.zeros((m, ks.shape[0], m))
+    rq = np.zeros((m, rc.shape[0], m))
     q_stage = np.empty(m)
     y_s = np.empty(m)
     jac = np.empty((m, m))
@@ -364,7 +464,6 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
     scratch_q = np.empty((m, m))
     scratch_sums = np.empty(m)
     sums = np.zeros(m)
-    b_row, e_row = DP_B, DP_E
     for i in range(m):
         qt[i, i] = 1.0
     project_on_stick(mdl, modes, qt, tmp)
@@ -380,6 +479,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
         sums[i] = 0.0
     h_clock = 1e-3
     facold = 1e-4
+    h_acc = 0.0  # the last accepted step (DOP853's predictive control; 0 after a switch)
     window = t0
     window_events = 0
     small_steps = 0
@@ -387,6 +487,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
     n_rejected = 0
     n_events = 0
     need_k1 = True
+    rejected = False  # the last step attempt was rejected (as in the engine, for DOP853)
     i_s = np.int64(0)  # not a literal 0: one compiled _record_sums (see stuck_mask)
     n_s = s_t.size
     code = DONE
@@ -467,10 +568,17 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                 break
             if phase_stale(phase_modes, modes):
                 update_phase(mdl, phase, modes, mask, partial_stick)
-            err = attempt_step(
-                g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-                y_stage, y_new, 0 if need_k1 else 1, rtol, atol,
-            )  # fmt: skip
+            first_stage = 0 if need_k1 else 1
+            if method is None:
+                err = attempt_step(
+                    g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+                    y_stage, y_new, first_stage, rtol, atol,
+                )  # fmt: skip
+            else:
+                err = dop853.attempt_step(
+                    g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
+                    y_stage, y_new, first_stage, rtol, atol,
+                )  # fmt: skip
             need_k1 = False
             n_steps += 1
             if not math.isfinite(err):
@@ -479,23 +587,31 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                     break
                 h_clock = 0.1 * h
                 n_rejected += 1
+                rejected = True
                 continue
-            err_state = err
             if err <= 1.0 or tangent_error:
-                tangent_stages(
-                    g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, DP_A, qt, kc, kq,
-                    q_stage, y_s, jac,
-                )  # fmt: skip
-                err2 = tangent_update(h, qt, kc, kq, b_row, e_row, q_new, rtol, atol)
-                if tangent_error:
-                    err = math.sqrt((err_state * err_state * m + err2) / (m + m * kc))
-                    if not math.isfinite(err):
-                        err = 2.0
-            h_next = next_step_size(err, h, facold)
+                if method is None:
+                    err = tangent_step_dp54(
+                        g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, y_new, qt, kc,
+                        kq, q_new, q_stage, y_s, jac, err, tangent_error, rtol, atol,
+                    )  # fmt: skip
+                else:
+                    err = tangent_step_dop853(
+                        g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, y_new, qt, kc,
+                        kq, q_new, q_stage, y_s, jac, err, tangent_error, rtol, atol,
+                    )  # fmt: skip
+                if not math.isfinite(err):
+                    err = 2.0
+            if method is None:
+                h_next = next_step_size(err, h, facold)
+            else:
+                h_next = dop853.next_step_size(err, h, rejected, facold, h_acc)
             if err > 1.0:
                 h_clock = h_next
                 n_rejected += 1
+                rejected = True
                 continue
+            rejected = False
             if h < tol.stiff_h:
                 small_steps += 1
                 if small_steps >= tol.stiff_steps:
@@ -503,12 +619,24 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                     break
             else:
                 small_steps = 0
-            fill_dense(y, h, ks, y_new, rc)
-            for c in range(kc):
-                fill_dense(qt[c], h, kq[c], q_new[c], rq[c])
-            theta_event, contact = first_slip_event(
-                g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
-            )
+            if method is None:
+                fill_dense(y, h, ks, y_new, rc)
+                tangent_dense_dp54(h, qt, kc, kq, q_new, rq)
+                theta_event, contact = first_slip_event(
+                    g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
+                )
+            else:
+                dop853.fill_dense(
+                    g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y,
+                    ks, y_stage, y_new, rc,
+                )  # fmt: skip
+                tangent_dense_dop853(
+                    g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, qt, kc, kq, q_new,
+                    rq, q_stage, y_s, jac,
+                )  # fmt: skip
+                theta_event, contact = first_slip_event_poly(
+                    g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h, poly
+                )
             if partial_stick is not None:  # a compile-time branch, as in the engine
                 if mask != 0:
                     theta_stuck, stuck = first_stuck_release(
@@ -530,11 +658,12 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                 i_s += 1
             h_clock = h_next
             facold = max(err, 1e-4)
+            h_acc = h if contact < 0 else 0.0  # as the engine's CLOCK_HACC
             if contact < 0:
                 t = t_stop
                 for i in range(m):
                     y[i] = y_new[i]
-                    ks[0, i] = ks[6, i]
+                    ks[0, i] = ks[fsal, i]
                 for c in range(kc):
                     for i in range(m):
                         qt[c, i] = q_new[c, i]
@@ -608,7 +737,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
 # numba's cache stamp covers the defining file only; the kernel compiles in these modules
 refresh_if_sources_changed(
     integrate_tangent, sys.modules[__name__], variational, dynamics, events, integrator,
-    friction,
+    dop853, bernstein, friction,
 )  # fmt: skip
 
 
@@ -634,16 +763,6 @@ class TangentRun:
     n_events: int
 
 
-def check_tangent_method(options: IntegratorOptions) -> None:
-    """Refuse an engine method other than DP5(4): the tangent stages are DP5(4)'s, and
-    running another method for the state would change the scene silently."""
-    if options.method != "DP54":
-        raise InputError(
-            f"the Lyapunov exponents integrate the tangent with DP54 only, not "
-            f'{options.method}: use --integrator DP54 (or [integrator] method = "DP54")'
-        )
-
-
 def tangent_run(
     model: StickSlipModel,
     y0,
@@ -659,9 +778,9 @@ def tangent_run(
 
     ``sample_times`` (increasing, in (t0, t_end]) are where the running log R sums are
     read. ``tangent_error``: the tangent columns enter the step-size control too (else the
-    state alone decides the steps, and the trajectory is exactly the engine's)."""
+    state alone decides the steps, and the trajectory is exactly the engine's).
+    ``options.method`` picks the Runge-Kutta method of state and tangent alike."""
     options = options or IntegratorOptions()
-    check_tangent_method(options)
     y = np.array(y0, dtype=np.float64).ravel()
     if y.size != model.n_state or not np.all(np.isfinite(y)):
         raise InputError(f"initial state must be {model.n_state} finite numbers")
@@ -677,8 +796,8 @@ def tangent_run(
     k_out = np.zeros(s_t.size, dtype=np.int64)
     stats = np.zeros(3, dtype=np.int64)
     args = (mdl, tol, y, modes, t0, t_end, s_t, not model.forced, bool(tangent_error), sums,
-            k_out, stats, partial_stick(mdl))  # fmt: skip
-    # one specialisation per partial_stick: announce the one this scene needs
+            k_out, stats, scheme(options.method), partial_stick(mdl))  # fmt: skip
+    # one specialisation per method and partial_stick: announce the one this scene needs
     announce_compilation((integrate_tangent, args), decide_initial_modes)
     decide_initial_modes(mdl, t0, y, modes)
     initial_modes = modes.copy()
