@@ -91,13 +91,13 @@ others: the segment-by-segment statistic for the report's panel
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from chaosmeas.analysis.embedding import delay_embed
 from chaosmeas.analysis.neighbours import nearest_in, nearest_neighbours, neighbour_tree
-from chaosmeas.analysis.surrogates import phase_randomised
+from chaosmeas.analysis.surrogates import fast_length, phase_randomised
 from chaosmeas.errors import InputError
 
 __all__ = [
@@ -119,6 +119,22 @@ MAX_SEGMENTS = 16
 # switching of the Lorenz attractor).
 SEGMENT_DELAYS = 80
 SEGMENT_SAMPLES = 100
+# A long, oversampled record is tested on every q-th sample: what the test reads (at most
+# max_points database vectors of 3 coordinates a segment, futures one delay on) is then
+# the same kind of sample of the same vectors, but each of the 19 surrogates costs an FFT and
+# a sort of N / q samples, not of N (a drifting 10^7-sample WAV at 48 kHz, delay 4792
+# samples: the stationarity stage took 66 s, 19 surrogates of 2-3 s each). The strided
+# record keeps at least STRIDED_SAMPLES samples (16 segments x 4096 database points x 4)
+# and its delay at least STRIDED_DELAY samples.
+# the hint to detrend: the segment means on a straight line (R^2) that moves by this many
+# within-segment standard deviations over the record
+MEAN_DRIFT_R2 = 0.8
+MEAN_DRIFT_CHANGE = 0.5
+STRIDED_SAMPLES = 1 << 18
+STRIDED_DELAY = 16
+# A (strided) record longer than this is tested on its first fast_length(N) samples (the
+# last <~1 % left out), so that its surrogates' FFTs have a 5-smooth length.
+FAST_FFT_SAMPLES = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -186,8 +202,29 @@ class StationarityTest:
             f"p = {self.p_surrogates:.3g}"
         )
 
+    def mean_drift(self) -> tuple[float, float] | None:
+        """(R^2, change) of a straight line through the segment means against time, the
+        change from the first segment to the last in standard deviations within a
+        segment, when the line explains at least MEAN_DRIFT_R2 of the means' scatter and
+        changes by at least MEAN_DRIFT_CHANGE of them; else None (a variance jump, a
+        modulation, a parameter drift that leaves the mean alone)."""
+        if self.p_value is None or self.n_segments < MIN_SEGMENTS:
+            return None
+        t = self.bounds.mean(axis=1)
+        m = self.segment_mean
+        spread = float(np.sqrt(np.mean(self.segment_std**2)))
+        if np.ptp(m) == 0.0 or spread == 0.0:
+            return None
+        slope, offset = np.polyfit(t, m, 1)
+        r2 = 1.0 - float(np.sum((m - (slope * t + offset)) ** 2) / np.sum((m - m.mean()) ** 2))
+        change = float(slope * (t[-1] - t[0]) / spread)
+        if r2 < MEAN_DRIFT_R2 or abs(change) < MEAN_DRIFT_CHANGE:
+            return None
+        return r2, change
+
     def describe(self, unit: str = "") -> str:
-        """One sentence with the numbers: the warning of a flagged record."""
+        """One sentence with the numbers: the warning of a flagged record; with a hint to
+        detrend when the segment means follow a straight line (:meth:`mean_drift`)."""
         if self.p_value is None:
             return f"stationarity not tested: {self.reason}"
         k, s = self.split, self.n_segments
@@ -206,7 +243,18 @@ class StationarityTest:
             f"{self.bounds[k, 0]}-{self.bounds[-1, 1]}) differ most: mean {first[0]:.4g} "
             f"vs {second[0]:.4g}{u}, standard deviation {first[1]:.4g} vs {second[1]:.4g}"
             f"{u}; predicting one group from the other raises the prediction error by "
-            f"{self.between:.3g} standard deviations{ratio}"
+            f"{self.between:.3g} standard deviations{ratio}{self._drift_hint()}"
+        )
+
+    def _drift_hint(self) -> str:
+        drift = self.mean_drift() if self.flagged else None
+        if drift is None:
+            return ""
+        r2, change = drift
+        return (
+            f"; the segment means follow a straight line (R^2 = {r2:.2f}, a change of "
+            f"{change:+.2g} standard deviations over the record): if the drift is the "
+            "instrument's, not the dynamics', pass --detrend to remove it"
         )
 
 
@@ -261,6 +309,39 @@ def stationarity_test(
     theiler = 2 * delay if theiler is None else int(theiler)
     if theiler < 0 or k < 1:
         raise InputError(f"need theiler >= 0 and neighbours >= 1, got {theiler}, {k}")
+    options = dict(
+        n_segments=n_segments, neighbours=k, alpha=alpha, n_permutations=n_permutations,
+        max_vectors=max_vectors, max_points=max_points, n_surrogates=n_surrogates, seed=seed,
+    )  # fmt: skip
+    # an oversampled long record: every q-th sample (see STRIDED_SAMPLES); a long one: its
+    # first fast_length samples (FAST_FFT_SAMPLES). The segments' bounds are given back in
+    # samples of the record.
+    q = max(1, min(x.size // STRIDED_SAMPLES, delay // STRIDED_DELAY))
+    y = x[::q]
+    if y.size > FAST_FFT_SAMPLES:
+        y = y[: fast_length(y.size)]
+    if y.size == x.size:
+        return _stationarity_test(x, dimension, delay, theiler, **options)
+    test = _stationarity_test(
+        np.ascontiguousarray(y), dimension, max(1, round(delay / q)), -(-theiler // q),
+        **options,
+    )  # fmt: skip
+    bounds = test.bounds.copy()
+    if bounds.size:
+        bounds[:, 0] *= q
+        bounds[:, 1] = (bounds[:, 1] - 1) * q + 1
+    parameters = {
+        **test.parameters, "stride": q, "delay_samples": delay, "samples_tested": y.size * q,
+    }  # fmt: skip
+    return replace(test, bounds=bounds, parameters=parameters)
+
+
+def _stationarity_test(
+    x, dimension, delay, theiler, *, n_segments, neighbours, alpha, n_permutations,
+    max_vectors, max_points, n_surrogates, seed,
+) -> StationarityTest:  # fmt: skip
+    """:func:`stationarity_test` on ``x`` as given (checked arguments; theiler set)."""
+    k = neighbours
     gap = (dimension - 1) * delay + theiler
     n_vec = x.size - dimension * delay  # delay vectors with a future one delay on
     s = _default_segments(n_vec, delay, gap) if n_segments is None else int(n_segments)
