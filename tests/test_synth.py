@@ -33,9 +33,12 @@ def _level(row) -> float:
 
 
 @pytest.mark.parametrize(
-    ("name", "level", "fmt"), [("henon_iaaft", 0.0, "csv"), ("beam_c_regular", 0.05, "wav")]
+    ("name", "level", "fmt"),
+    # model B's partly stuck phases follow every change of the engine's event location:
+    # without it the committed set had drifted from the engine unnoticed (1e-6 at D = 0.1)
+    [("henon_iaaft", 0.0, "csv"), ("beam_c_regular", 0.05, "wav"), ("model_b_D0.1", 0.0, "csv")],
 )
-def test_two_files_regenerate_byte_for_byte(name, level, fmt, manifest):
+def test_files_regenerate_byte_for_byte(name, level, fmt, manifest):
     fname = synth.file_name(synth.generators()[name], level, fmt)
     assert fname in {row["file"] for row in manifest}
     assert synth.generate(name, level, seed=0, size="small", fmt=fmt) == (DATA / fname).read_bytes()
