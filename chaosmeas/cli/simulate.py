@@ -149,8 +149,8 @@ def add_integrator_method(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--integrator",
         metavar="METHOD",
-        help="Runge-Kutta method of the engine: DOP853 (Dormand-Prince 8(5,3), the default) "
-        "or DP54 (Dormand-Prince 5(4)); replaces the scene's [integrator] method",
+        help="Runge-Kutta method of the engine: DP54 (Dormand-Prince 5(4), the default) or "
+        "DOP853 (Dormand-Prince 8(5,3)); replaces the scene's [integrator] method",
     )
 
 

@@ -69,26 +69,29 @@ METHODS = {
     "DP54": "Dormand-Prince 5(4), 4th-order dense output (DOPRI5)",
     "DOP853": "Dormand-Prince 8(5,3), 7th-order dense output (DOP853)",
 }
-DEFAULT_METHOD = "DOP853"
+DEFAULT_METHOD = "DP54"
 
 
 @dataclass(frozen=True)
 class IntegratorOptions:
     """Tolerances, method and guards of :func:`chaosmeas.sim.engine.simulate`.
 
-    ``method``: ``"DOP853"`` (Dormand-Prince 8(5,3), the default) or ``"DP54"``
-    (Dormand-Prince 5(4)); see :data:`METHODS`. Both locate every slip and stick event
+    ``method``: ``"DP54"`` (Dormand-Prince 5(4), the default) or ``"DOP853"``
+    (Dormand-Prince 8(5,3)); see :data:`METHODS`. Both locate every slip and stick event
     on their dense output with the same guarantees, and every hard case of
     docs/robustness.md is tested with both. At the default rtol 1e-10 DOP853 is the
     cheaper one (benchmarks/results/bench_methods.txt): on the 11 bundled scenes, run as
     ``chaosmeas simulate`` runs them, 0.85 against 1.61 CPU s in all (no scene dearer,
     3.4-10x fewer step attempts, errors against an rtol 1e-13 reference 0.04-5x DP54's),
     on the labelled set's generators at their rtol 1e-9 2.5 against 4.6 CPU s, and on
-    model A at eta = 2.1625 about twice DP54's periods per second (bench_sim.txt), so it
-    is the default (:data:`DEFAULT_METHOD`; the tangent of the Lyapunov exponents runs
-    either). The price is paid once: its kernel is larger, and a first run from an empty
-    numba cache compiles it ~9 s longer than DP54's (which the driver selects by a pruned
-    branch). The labelled set pins DP54, so data_synthetic/ does not follow the default.
+    model A at eta = 2.1625 about twice DP54's periods per second (bench_sim.txt). DP54
+    stays the default because DOP853's kernels are dearer to compile, once per install,
+    by far more than they save: with DOP853 the default, a first ``simulate model_a``
+    from an empty numba cache took 34.0 against 27.3 s CPU and a first ``lyapunov
+    model_a`` 115.4 against 57.3 s (bench_first_run, one run), against issue 16's 8 and
+    10 s, while the 11 scenes together run 0.75 s faster. The driver selects DP54 by a
+    pruned branch (its kernel is the cheaper one to compile); the labelled set pins DP54;
+    the switch is :data:`DEFAULT_METHOD`.
 
     ``h_max`` is further limited to 1/8 of the forcing period for forced models.
     ``max_events_per_time`` caps transitions per unit of model time (chattering/Zeno

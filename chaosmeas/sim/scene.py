@@ -15,7 +15,7 @@ what else to simulate. The format, table by table (``*`` = required)::
     [damping]                    # violin, A only: ratio (viscous damping ratio; B has D)
     [initial]                    # * x1, x2 (and x3, x4 for model B); q1, q1_dot, ... (modal)
     [integrator]                 # rtol, atol, event_tol, h_max, max_events_per_time, max_steps,
-                                 #   method = "DOP853" (default) | "DP54"
+                                 #   method = "DP54" (default) | "DOP853"
     [simulation]                 # duration, sample_rate, transient, section_phase | section_mass
     [measurement]                # quantity = a state ("x1") or an observable of the model:
                                  #   beam_C: "deflection" at x_m (m from the clamp)
