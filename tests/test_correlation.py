@@ -201,6 +201,16 @@ def test_fixed_mass_with_every_reference_is_the_all_pairs_sum(norm):
     assert np.array_equal(fm.support, 2 * exact)
 
 
+def _assert_errors_hold(fm, exact, beyond_3=0.05, rms=None):
+    """Standard errors that mean something: z = (C - exact) / error has fewer than
+    ``beyond_3`` of its entries beyond 3, none beyond 6 (and an rms below ``rms``)."""
+    z = (fm.C - exact.C) / fm.errors
+    assert np.mean(np.abs(z) > 3) < beyond_3
+    assert np.all(np.abs(z) < 6)
+    if rms is not None:
+        assert np.sqrt(np.mean(z**2)) < rms
+
+
 def test_fixed_mass_is_unbiased_within_its_errors():
     x = _henon(4000, seed=3)
     radii = np.geomspace(0.005, 1.0, 24)
@@ -215,10 +225,7 @@ def test_fixed_mass_is_unbiased_within_its_errors():
     for fm in runs:
         assert fm.n_reference < fm.n_vectors  # it really subsampled
         assert np.all(fm.errors >= fm.C / np.sqrt(np.maximum(fm.support, 1)) - 1e-15)
-        z = (fm.C - exact.C) / fm.errors
-        # standard errors that mean something: few beyond 3 sigma, none beyond 6
-        assert np.mean(np.abs(z) > 3) < 0.05
-        assert np.all(np.abs(z) < 6)
+        _assert_errors_hold(fm, exact)
     # and the target was met wherever the record allowed it
     fm = runs[0]
     short = fm.support[-1] < 300
@@ -243,9 +250,7 @@ def test_fixed_mass_partner_subsets_at_large_radii_stay_unbiased():
         # m = 1 keeps every vector as a partner
         assert np.allclose(fm.support[0, -8:], fm.references[-8:] * fm.n_vectors * fm.C[0, -8:],
                            rtol=0.01)  # fmt: skip
-        z = (fm.C - exact.C) / fm.errors
-        assert np.mean(np.abs(z) > 3) < 0.05
-        assert np.all(np.abs(z) < 6)
+        _assert_errors_hold(fm, exact)
 
 
 def test_fixed_mass_probe_on_a_partner_subset_of_a_long_record_stays_unbiased():
@@ -263,12 +268,9 @@ def test_fixed_mass_probe_on_a_partner_subset_of_a_long_record_stays_unbiased():
         )  # fmt: skip
         assert fm.partners[0] == fm.n_vectors > PROBE_PARTNERS  # small radii: every vector
         assert fm.partners[-1] < PROBE_PARTNERS
-        z = (fm.C - exact.C) / fm.errors
         # at this small budget the stated errors run ~1.1-1.3x small at the largest radii
         # with the probe over every vector as well (8 seeds: rms z 0.9-1.3, 0.8-1.1 now)
-        assert np.sqrt(np.mean(z**2)) < 1.5
-        assert np.mean(np.abs(z) > 3) < 0.1
-        assert np.all(np.abs(z) < 6)
+        _assert_errors_hold(fm, exact, beyond_3=0.1, rms=1.5)
 
 
 def test_fixed_mass_reaches_the_target_with_few_references_at_large_radii():
