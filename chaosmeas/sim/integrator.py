@@ -85,11 +85,12 @@ class IntegratorOptions:
     3.4-10x fewer step attempts, errors against an rtol 1e-13 reference 0.04-5x DP54's),
     on the labelled set's generators at their rtol 1e-9 2.5 against 4.6 CPU s, and on
     model A at eta = 2.1625 about twice DP54's periods per second (bench_sim.txt). DP54
-    stays the default because DOP853's kernels are dearer to compile, once per install,
-    by far more than they save: with DOP853 the default, a first ``simulate model_a``
-    from an empty numba cache took 34.0 against 27.3 s CPU and a first ``lyapunov
-    model_a`` 115.4 against 57.3 s (bench_first_run, one run), against issue 16's 8 and
-    10 s, while the 11 scenes together run 0.75 s faster. The driver selects DP54 by a
+    stays the default because DOP853's kernels cost more to compile, once per install,
+    than they save: with DOP853 the default, a first ``simulate model_a`` from an empty
+    numba cache took 34.0 s CPU and a first ``lyapunov model_a`` 115.4 s, against 27.3
+    and 57.3 s with DP54 before its pruned-branch dispatch (bench_first_run, one run;
+    21.1 s for the pruned DP54 simulate in another) and issue 16's 8 and 10 s, while the
+    11 scenes together run 0.75 s faster. The driver selects DP54 by a
     pruned branch (its kernel is the cheaper one to compile); the labelled set pins DP54;
     the switch is :data:`DEFAULT_METHOD`.
 
