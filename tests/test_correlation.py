@@ -12,6 +12,10 @@ from oracles import brute_force_counts
 
 from chaosmeas.analysis.correlation import (
     PROBE_PARTNERS,
+    _morton_keys,
+    _search,
+    _sorted_cuts,
+    _van_der_corput_order,
     admissible_pairs,
     correlation_sum,
     default_radii,
@@ -315,6 +319,72 @@ def test_stratified_reference_points_cover_the_attractor_evenly():
     assert chi2(refs) < 0.5
     with pytest.raises(InputError, match="order"):
         reference_order(x, 1, pool, "sorted")
+
+
+@pytest.mark.parametrize(
+    "values",
+    [
+        np.random.default_rng(0).standard_normal(3001),
+        np.round(np.random.default_rng(1).standard_normal(2000) * 3),  # many ties
+        np.r_[np.zeros(500), 1e-300, np.ones(500) * 7.0],  # two clusters, a subnormal gap
+        np.full(64, 2.5),  # constant
+        np.array([1.0]),
+        np.random.default_rng(2).lognormal(0, 4, 5000),  # heavy tail: crowded buckets
+    ],
+)
+def test_bucketed_search_equals_a_whole_array_search(values):
+    # the m = 1 counts' binary searches start in the buckets around the value; whatever
+    # the value (inside, outside, on a tie, on a bucket edge), the position is numpy's
+    ordered = np.sort(values)
+    cuts, lo, inv_width = _sorted_cuts(ordered)
+    rng = np.random.default_rng(3)
+    span = float(ordered[-1] - ordered[0]) or 1.0
+    probes = np.r_[
+        ordered,
+        np.nextafter(ordered, np.inf),
+        np.nextafter(ordered, -np.inf),
+        ordered[0] - span * rng.random(20),
+        ordered[-1] + span * rng.random(20),
+        ordered[0] + span * rng.random(200),
+        lo + np.arange(cuts.size) / (inv_width or 1.0),  # the bucket edges themselves
+    ]
+    for v in probes:
+        for right, side in ((False, "left"), (True, "right")):
+            assert _search(ordered, cuts, lo, inv_width, v, right) == np.searchsorted(
+                ordered, v, side=side
+            )
+
+
+def _moved_bits(v, places):
+    out = np.zeros_like(v)
+    for bit, place in enumerate(places):
+        out |= ((v >> np.uint64(bit)) & np.uint64(1)) << np.uint64(place)
+    return out
+
+
+@pytest.mark.parametrize("coordinates", [1, 2, 3])
+def test_curve_keys_and_bit_reversed_order_are_the_definitions(coordinates):
+    # the compiled Morton keys interleave the coordinates' bits (bit b of coordinate k
+    # to bit k + b * coordinates) and the van der Corput order sorts by the reversed
+    # bits of (position + shift) mod n, as the vector formulation they replaced did
+    rng = np.random.default_rng(coordinates)
+    x = rng.standard_normal(1200)
+    head = rng.permutation(1000).astype(np.int64)
+    levels = min(64 // coordinates, 52)
+    lo, span = float(x.min()), float(np.ptp(x))
+    scale = (2.0**levels - 1.0) / span
+    expected = np.zeros(head.size, dtype=np.uint64)
+    for k in range(coordinates):
+        q = ((x[head + 2 * k] - lo) * scale).astype(np.uint64)
+        expected |= _moved_bits(q, range(k, 64, coordinates)[:levels])
+    assert np.array_equal(_morton_keys(x, head, 2, coordinates, levels, lo, scale), expected)
+    for n, shift in ((1000, 417), (1024, 0), (1, 0), (3, 2)):
+        bits = max(1, int(np.ceil(np.log2(n))))
+        place = (np.arange(n, dtype=np.uint64) + np.uint64(shift)) % np.uint64(n)
+        reversed_place = _moved_bits(place, range(bits - 1, -1, -1))
+        assert np.array_equal(
+            _van_der_corput_order(n, shift, bits), np.argsort(reversed_place, kind="stable")
+        )
 
 
 def test_stratified_reference_points_shrink_the_error_at_large_radii():

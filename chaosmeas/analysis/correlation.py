@@ -379,17 +379,66 @@ def _subset_partners(rank, limit, n_vectors, i, theiler):
     return count
 
 
+def _sorted_cuts(sorted_first: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """Buckets of equal width over the sorted first coordinate: cuts[u] = #values below
+    lo + u w (u = 0..U, cuts[U] = n), with (lo, 1 / w), for :func:`_search`. About two
+    values a bucket (at most 2^16 buckets)."""
+    n = sorted_first.size
+    n_buckets = int(max(1, min(n // 2, 1 << 16)))
+    lo = float(sorted_first[0]) if n else 0.0
+    width = (float(sorted_first[-1]) - lo) / n_buckets if n else 0.0
+    inv_width = 1.0 / width if width > 0 else 0.0
+    edges = lo + width * np.arange(n_buckets + 1)
+    cuts = np.searchsorted(sorted_first, edges, side="left").astype(np.int64)
+    cuts[-1] = n
+    return cuts, lo, inv_width
+
+
+@njit(cache=True, inline="always")
+def _search(sorted_first, cuts, lo, inv_width, v, right):
+    """np.searchsorted(sorted_first, v, side="right" if right else "left"), searched in
+    the buckets around v (:func:`_sorted_cuts`) instead of the whole array: a binary search
+    over a whole record mispredicts a branch at each of its ~log2 N levels. Exact for any
+    v: a position at the edge of the buckets searched is checked, and the whole array
+    searched when it may lie beyond them."""
+    n_buckets = cuts.size - 1
+    u = (v - lo) * inv_width
+    k = 0
+    if u >= n_buckets - 1:
+        k = n_buckets - 1
+    elif u >= 1.0:
+        k = int(u)
+    a0 = cuts[max(k - 1, 0)]
+    b0 = cuts[min(k + 2, n_buckets)]
+    n = sorted_first.size
+    if right:
+        p = a0 + np.searchsorted(sorted_first[a0:b0], v, side="right")
+        if (p == a0 and a0 > 0 and sorted_first[a0 - 1] > v) or (
+            p == b0 and b0 < n and sorted_first[b0] <= v
+        ):
+            p = np.searchsorted(sorted_first, v, side="right")
+    else:
+        p = a0 + np.searchsorted(sorted_first[a0:b0], v, side="left")
+        if (p == a0 and a0 > 0 and sorted_first[a0 - 1] >= v) or (
+            p == b0 and b0 < n and sorted_first[b0] < v
+        ):
+            p = np.searchsorted(sorted_first, v, side="left")
+    return p
+
+
 @njit(cache=True)
-def _first_coordinate_pairs(x, sorted_first, n_vectors, i, theiler, r):
+def _first_coordinate_pairs(x, index, n_vectors, i, theiler, r):
     """#{j outside i's Theiler window: |x_j - x_i| < r} by binary search in the sorted
-    first coordinate (the same comparison as the pair walk, so the count is exact)."""
+    first coordinate (the same comparison as the pair walk, so the count is exact).
+    ``index`` = (sorted first coordinate, its :func:`_sorted_cuts`)."""
+    sorted_first, cuts, lo, inv_width = index
     x0 = x[i]
-    a = np.searchsorted(sorted_first, x0 - r, side="left")
+    a = _search(sorted_first, cuts, lo, inv_width, x0 - r, False)
     while a > 0 and abs(sorted_first[a - 1] - x0) < r:
         a -= 1
     while a < n_vectors and not abs(sorted_first[a] - x0) < r:
         a += 1
-    b = np.searchsorted(sorted_first, x0 + r, side="right")
+    b = _search(sorted_first, cuts, lo, inv_width, x0 + r, True)
     while b < n_vectors and abs(sorted_first[b] - x0) < r:
         b += 1
     while b > a and not abs(sorted_first[b - 1] - x0) < r:
@@ -402,23 +451,24 @@ def _first_coordinate_pairs(x, sorted_first, n_vectors, i, theiler, r):
 
 
 @njit(cache=True)
-def _first_coordinate_counts(x, sorted_first, n_vectors, i, theiler, block, hist, counts):
+def _first_coordinate_counts(x, index, n_vectors, i, theiler, block, hist, counts):
     """counts[b] = #{j outside i's Theiler window: |x_j - x_i| < block[b]} for the block's
     radii: the values closer than its largest radius are one run of the sorted first
     coordinate; a short run is scanned and binned (``hist``, as the pair walk bins), a
     long one gets two binary searches per radius (:func:`_first_coordinate_pairs`)."""
+    sorted_first, cuts, lo, inv_width = index
     rb = block.size
     r_top = block[rb - 1]
     x0 = x[i]
-    a = np.searchsorted(sorted_first, x0 - r_top, side="left")
+    a = _search(sorted_first, cuts, lo, inv_width, x0 - r_top, False)
     while a > 0 and abs(sorted_first[a - 1] - x0) < r_top:
         a -= 1
-    b = np.searchsorted(sorted_first, x0 + r_top, side="right")
+    b = _search(sorted_first, cuts, lo, inv_width, x0 + r_top, True)
     while b < n_vectors and abs(sorted_first[b] - x0) < r_top:
         b += 1
     if b - a > SCAN_PER_RADIUS * rb:
         for k in range(rb):
-            counts[k] = _first_coordinate_pairs(x, sorted_first, n_vectors, i, theiler, block[k])
+            counts[k] = _first_coordinate_pairs(x, index, n_vectors, i, theiler, block[k])
         return
     for k in range(rb + 1):
         hist[k] = 0
@@ -472,13 +522,19 @@ def _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local):
                 break
             local[k, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
     else:
+        # the max-norm distance grows only when a coordinate exceeds it: the bin is looked
+        # up again only then
         d = max(g0, g1)
-        local[1, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
+        b = max(_bin(d, radii, table, base, shift) - e0, 0)
+        local[1, b] += 1
         for k in range(2, max_m):
-            d = max(d, abs(x[i + k * delay] - x[j + k * delay]))
-            if d >= r_top:
-                break
-            local[k, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
+            g = abs(x[i + k * delay] - x[j + k * delay])
+            if g > d:
+                d = g
+                if d >= r_top:
+                    break
+                b = max(_bin(d, radii, table, base, shift) - e0, 0)
+            local[k, b] += 1
 
 
 @njit(cache=True)
@@ -551,6 +607,7 @@ class _FixedMassData(NamedTuple):
 
     x: np.ndarray
     sorted_first: np.ndarray
+    cuts: np.ndarray
     refs: np.ndarray
     pool: np.ndarray
     rank: np.ndarray
@@ -582,6 +639,8 @@ class _FixedMassRules(NamedTuple):
     min_partners: int
     bin_base: int
     bin_shift: int
+    cut_lo: float
+    cut_inv_width: float
 
 
 class _FixedMassSums(NamedTuple):
@@ -608,7 +667,8 @@ def _fixed_mass(data, rules, out):
     points visit more than ``ref_visits`` vectors each takes its partners in m >= 2 from the
     first ``limit`` vectors of ``pool`` only (a random subset, at least
     ``min_partners``), so that each later reference point costs ~``ref_visits``."""
-    x, sorted_first, refs, rank = data.x, data.sorted_first, data.refs, data.rank
+    x, refs, rank = data.x, data.refs, data.rank
+    index = (data.sorted_first, data.cuts, rules.cut_lo, rules.cut_inv_width)
     pool = data.pool
     radii, grid_radii, lows, highs = data.radii, data.grid_radii, data.lows, data.highs
     delay, max_m, n_vectors, theiler = rules.delay, rules.max_m, rules.n_vectors, rules.theiler
@@ -691,9 +751,6 @@ def _fixed_mass(data, rules, out):
             # as REFERENCE_COST visits, so that the cap bounds the work at small radii too
             visits += REFERENCE_COST
             if max_m > 1:
-                for m in range(1, max_m):
-                    for b in range(rb):
-                        local[m, b] = 0
                 if gridded:
                     visits += _box_walk(x, delay, max_m, i, theiler, euclidean, bins,
                                         eps_top, lo, eps, bs, start, members, first,
@@ -708,7 +765,7 @@ def _fixed_mass(data, rules, out):
                 f_tested[b] += partners
             if partners1 > 0:
                 inv = 1.0 / partners1
-                _first_coordinate_counts(x, sorted_first, n_vectors, i, theiler, block, hist1,
+                _first_coordinate_counts(x, index, n_vectors, i, theiler, block, hist1,
                                          counts1)  # fmt: skip
                 for b in range(rb):
                     n1 = counts1[b]
@@ -716,17 +773,22 @@ def _fixed_mass(data, rules, out):
                     f = n1 * inv
                     f_mean[0, b] += f
                     f_square[0, b] += f * f
-            if partners <= 0:
-                continue
-            inv = 1.0 / partners
+            # the walk's counts, summed over the radii and cleared for the next reference
+            # point; a pair closer than the block's top radius in m is so in m - 1 too, so
+            # the first m without one ends the rows it wrote
+            inv = 1.0 / partners if partners > 0 else 0.0
             for m in range(1, max_m):
                 acc = 0
                 for b in range(rb):
                     acc += local[m, b]
-                    f_found[m, b] += acc
-                    f = acc * inv
-                    f_mean[m, b] += f
-                    f_square[m, b] += f * f
+                    local[m, b] = 0
+                    if partners > 0:
+                        f_found[m, b] += acc
+                        f = acc * inv
+                        f_mean[m, b] += f
+                        f_square[m, b] += f * f
+                if acc == 0:
+                    break
         for b in range(rb):
             subsets[e0 + b] = limit
             used[e0 + b] = f_used[b]
@@ -989,13 +1051,41 @@ def correlation_sum(
     )
 
 
-def _moved_bits(v: np.ndarray, places) -> np.ndarray:
-    """``v`` (uint64) with its bit b moved to bit places[b], for b = 0, 1, ... (the bits
-    beyond len(places) dropped): interleaving for a Morton key, reversal for van der
-    Corput's order."""
-    out = np.zeros_like(v)
-    for bit, place in enumerate(places):
-        out |= ((v >> np.uint64(bit)) & np.uint64(1)) << np.uint64(place)
+@njit(cache=True)
+def _morton_keys(x, head, delay, coordinates, levels, lo, scale):
+    """Morton (Z-order) keys of the delay vectors ``head``: bit b of coordinate k's
+    ``levels``-bit grid index goes to bit k + b * coordinates of the key (one pass; the
+    numpy version, a vector operation per bit, was most of the order's 21 ms at 5e4)."""
+    key = np.zeros(head.size, dtype=np.uint64)
+    for s in range(head.size):
+        v = head[s]
+        out = np.uint64(0)
+        for k in range(coordinates):
+            q = np.uint64((x[v + k * delay] - lo) * scale)
+            for b in range(levels):
+                out |= ((q >> np.uint64(b)) & np.uint64(1)) << np.uint64(k + b * coordinates)
+        key[s] = out
+    return key
+
+
+@njit(cache=True)
+def _van_der_corput_order(n, shift, bits):
+    """The positions 0..n-1 ordered by the bit reversal (over ``bits`` bits) of
+    (position + shift) mod n: distinct values below 2^bits, placed by value (a stable
+    argsort of them gives the same order)."""
+    slot = np.full(1 << bits, -1, dtype=np.int64)
+    for s in range(n):
+        place = (s + shift) % n
+        reversed_place = 0
+        for b in range(bits):
+            reversed_place |= ((place >> b) & 1) << (bits - 1 - b)
+        slot[reversed_place] = s
+    out = np.empty(n, dtype=np.int64)
+    k = 0
+    for value in range(slot.size):
+        if slot[value] >= 0:
+            out[k] = slot[value]
+            k += 1
     return out
 
 
@@ -1034,16 +1124,11 @@ def reference_order(
     levels = min(64 // coordinates, 52)
     lo, span = float(x.min()), float(np.ptp(x))
     scale = (2.0**levels - 1.0) / span if span > 0 else 0.0
-    key = np.zeros(head.size, dtype=np.uint64)
-    for k in range(coordinates):
-        q = ((x[head + k * delay] - lo) * scale).astype(np.uint64)
-        key |= _moved_bits(q, range(k, 64, coordinates)[:levels])
+    key = _morton_keys(x, head, int(delay), int(coordinates), int(levels), lo, scale)
     by_key = head[np.argsort(key, kind="stable")]
     bits = max(1, int(np.ceil(np.log2(head.size))))
     shift = int(pool[-1]) % head.size  # a random start (pool is a random permutation)
-    place = (np.arange(head.size, dtype=np.uint64) + np.uint64(shift)) % np.uint64(head.size)
-    reversed_place = _moved_bits(place, range(bits - 1, -1, -1))
-    stratified = by_key[np.argsort(reversed_place, kind="stable")]
+    stratified = by_key[_van_der_corput_order(head.size, shift, bits)]
     return np.concatenate([stratified, pool[head.size :]])
 
 
@@ -1133,6 +1218,7 @@ def fixed_mass_correlation_sum(
     # box sides no finer than 2^-40 of the range (the integer box index stays exact)
     grid_floor = max(float(np.ptp(x)) * 2.0**-40, np.finfo(float).tiny)
     sorted_first = np.sort(x[:n_vectors])
+    cuts, cut_lo, cut_inv_width = _sorted_cuts(sorted_first)
     rng = np.random.default_rng(seed)
     pool = rng.permutation(n_vectors).astype(np.int64)
     refs = reference_order(x, delay, pool, order, min(ORDER_COORDINATES, max_m))
@@ -1151,14 +1237,14 @@ def fixed_mass_correlation_sum(
     rank[pool] = np.arange(n_vectors)
     table = _bin_table(radii)
     data = _FixedMassData(
-        x, sorted_first, refs, pool, rank, radii, grid_radii, lows, highs, table.table
+        x, sorted_first, cuts, refs, pool, rank, radii, grid_radii, lows, highs, table.table
     )
     ref_visits = float(max_visits) / float(min_references)
     rules = _FixedMassRules(
         int(delay), max_m, int(n_vectors), int(theiler), euclidean, lo, bs, int(target_pairs),
         int(min_references), int(max_visits), int(WORK_LIMIT * max_visits), PILOT_REFERENCES,
         float(saturation), ref_visits, int(min(n_vectors, min_references)), table.base,
-        table.shift,
+        table.shift, cut_lo, cut_inv_width,
     )  # fmt: skip
     sums = _FixedMassSums(
         found, mean, square, used, np.zeros((2, radii.size), dtype=np.int64),
