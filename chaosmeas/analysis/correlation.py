@@ -426,13 +426,12 @@ def _search(sorted_first, cuts, lo, inv_width, v, right):
     return p
 
 
-@njit(cache=True)
-def _first_coordinate_pairs(x, index, n_vectors, i, theiler, r):
-    """#{j outside i's Theiler window: |x_j - x_i| < r} by binary search in the sorted
-    first coordinate (the same comparison as the pair walk, so the count is exact).
-    ``index`` = (sorted first coordinate, its :func:`_sorted_cuts`)."""
+@njit(cache=True, inline="always")
+def _sorted_run(index, n_vectors, x0, r):
+    """(a, b): sorted_first[a:b] are the values v with |v - x0| < r (the same comparison as
+    the pair walk, so counts from it are exact), by two bucketed binary searches (``index``
+    = (sorted first coordinate, its :func:`_sorted_cuts`))."""
     sorted_first, cuts, lo, inv_width = index
-    x0 = x[i]
     a = _search(sorted_first, cuts, lo, inv_width, x0 - r, False)
     while a > 0 and abs(sorted_first[a - 1] - x0) < r:
         a -= 1
@@ -443,59 +442,43 @@ def _first_coordinate_pairs(x, index, n_vectors, i, theiler, r):
         b += 1
     while b > a and not abs(sorted_first[b - 1] - x0) < r:
         b -= 1
-    count = b - a
-    for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
-        if abs(x[j] - x0) < r:
-            count -= 1
-    return count
+    return a, b
 
 
 @njit(cache=True)
-def _first_coordinate_counts(x, index, n_vectors, i, theiler, block, hist, counts):
+def _first_coordinate_counts(x, index, n_vectors, i, theiler, block, bins, hist, counts):
     """counts[b] = #{j outside i's Theiler window: |x_j - x_i| < block[b]} for the block's
     radii: the values closer than its largest radius are one run of the sorted first
-    coordinate; a short run is scanned and binned (``hist``, as the pair walk bins), a
-    long one gets two binary searches per radius (:func:`_first_coordinate_pairs`)."""
-    sorted_first, cuts, lo, inv_width = index
+    coordinate; a short run is scanned and binned (``hist``, by the bit table as the pair
+    walk bins, ``bins`` as in :func:`_count_pair`), a long one gets two binary searches
+    per radius (:func:`_sorted_run`). The Theiler window is binned once for all radii."""
+    sorted_first = index[0]
+    radii, table, base, shift, e0 = bins
     rb = block.size
     r_top = block[rb - 1]
     x0 = x[i]
-    a = _search(sorted_first, cuts, lo, inv_width, x0 - r_top, False)
-    while a > 0 and abs(sorted_first[a - 1] - x0) < r_top:
-        a -= 1
-    b = _search(sorted_first, cuts, lo, inv_width, x0 + r_top, True)
-    while b < n_vectors and abs(sorted_first[b] - x0) < r_top:
-        b += 1
-    if b - a > SCAN_PER_RADIUS * rb:
-        for k in range(rb):
-            counts[k] = _first_coordinate_pairs(x, index, n_vectors, i, theiler, block[k])
-        return
     for k in range(rb + 1):
         hist[k] = 0
-    for s in range(a, b):
-        d = abs(sorted_first[s] - x0)
-        if d < r_top:
-            k = 0
-            while _radius_reached(block, k, d):
-                k += 1
-            hist[k] += 1
     for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
         d = abs(x[j] - x0)
         if d < r_top:
-            k = 0
-            while _radius_reached(block, k, d):
-                k += 1
-            hist[k] -= 1
+            hist[max(_bin(d, radii, table, base, shift) - e0, 0)] -= 1
+    a, b = _sorted_run(index, n_vectors, x0, r_top)
+    if b - a > SCAN_PER_RADIUS * rb:
+        acc = 0
+        for k in range(rb):
+            acc += hist[k]
+            a_k, b_k = _sorted_run(index, n_vectors, x0, block[k])
+            counts[k] = b_k - a_k + acc
+        return
+    for s in range(a, b):
+        d = abs(sorted_first[s] - x0)
+        if d < r_top:
+            hist[max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
     acc = 0
     for k in range(rb):
         acc += hist[k]
         counts[k] = acc
-
-
-@njit(cache=True, inline="always")
-def _radius_reached(block, k, d):
-    """block[k] <= d (False past the block's end)."""
-    return k < block.size and block[k] <= d
 
 
 @njit(cache=True, inline="always")
@@ -765,7 +748,7 @@ def _fixed_mass(data, rules, out):
                 f_tested[b] += partners
             if partners1 > 0:
                 inv = 1.0 / partners1
-                _first_coordinate_counts(x, index, n_vectors, i, theiler, block, hist1,
+                _first_coordinate_counts(x, index, n_vectors, i, theiler, block, bins, hist1,
                                          counts1)  # fmt: skip
                 for b in range(rb):
                     n1 = counts1[b]
