@@ -505,19 +505,15 @@ def _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local):
                 break
             local[k, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
     else:
-        # the max-norm distance grows only when a coordinate exceeds it: the bin is looked
-        # up again only then
+        # every level is binned: looking the bin up only when the distance grows (a
+        # data-dependent branch) was slower, 39.5 -> 50.4 ns a pair at large radii
         d = max(g0, g1)
-        b = max(_bin(d, radii, table, base, shift) - e0, 0)
-        local[1, b] += 1
+        local[1, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
         for k in range(2, max_m):
-            g = abs(x[i + k * delay] - x[j + k * delay])
-            if g > d:
-                d = g
-                if d >= r_top:
-                    break
-                b = max(_bin(d, radii, table, base, shift) - e0, 0)
-            local[k, b] += 1
+            d = max(d, abs(x[i + k * delay] - x[j + k * delay]))
+            if d >= r_top:
+                break
+            local[k, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
 
 
 @njit(cache=True)
