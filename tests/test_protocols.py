@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from chaosmeas.errors import InputError
-from chaosmeas.sim import protocols
+from chaosmeas.sim import engine, protocols
 from chaosmeas.sim.scene import load_scene
+from chaosmeas.sim.tangent import state_run
 
 
 def test_forced_transient_drops_whole_forcing_periods():
@@ -60,3 +61,60 @@ def test_lyapunov_of_a_period_2_orbit_uses_whole_orbits():
     assert any("p = 2" in note for note in spectrum.notes)
     assert spectrum.classification == "periodic"
     assert np.ptp(spectrum.block_estimates) < 1e-3 * abs(spectrum.lambda1)
+
+
+@pytest.mark.parametrize(("eta", "period"), [(0.8, 1), (1.7, 2), (2.1, 8), (1.2, None)])
+def test_the_probe_on_the_tangent_driver_is_the_engines(eta, period):
+    """lyapunov_after warms up and probes the section on the tangent driver (state_run):
+    the same warm-up state and section points bit for bit, so the same period (1, 2, 8
+    and none found here)."""
+    scene = load_scene("model_a").with_overrides({"excitation.eta": eta})
+    model = scene.build_model()
+    warm = [
+        protocols.warm_up(model, scene.y0, 300, section=scene.section, simulator=simulator)
+        for simulator in (engine.simulate, state_run)
+    ]
+    assert warm[0][0] == warm[1][0]
+    np.testing.assert_array_equal(warm[0][1], warm[1][1])
+    t, y = warm[0]
+    probes = [
+        protocols.section_period(
+            model, y, 0.0, 48, max_period=16, section=scene.section, t0=t, simulator=simulator
+        )
+        for simulator in (engine.simulate, state_run)
+    ]
+    np.testing.assert_array_equal(probes[1].points, probes[0].points)
+    np.testing.assert_array_equal(probes[1].times, probes[0].times)
+    assert probes[0].points.shape == (48, 2)
+    assert probes[1].period == probes[0].period == period
+
+
+def test_the_autonomous_warm_up_on_the_tangent_driver_is_the_engines():
+    scene = load_scene("model_b")
+    model = scene.build_model()
+    warm = [
+        protocols.warm_up(model, scene.y0, 40, section=scene.section, simulator=simulator)
+        for simulator in (engine.simulate, state_run)
+    ]
+    assert warm[0][0] == warm[1][0]
+    np.testing.assert_array_equal(warm[0][1], warm[1][1])
+
+
+@pytest.mark.parametrize("method", ["DP54", "DOP853"])
+@pytest.mark.parametrize("name", ["model_a", "model_b"])
+def test_a_lyapunov_run_does_not_run_the_engines_kernel(name, method, monkeypatch):
+    """Warm-up, exponents and section probe all run on the tangent driver: a first
+    ``chaosmeas lyapunov`` compiles that one kernel (issue 16)."""
+    from chaosmeas.sim.engine import IntegratorOptions
+
+    scene = load_scene(name)
+
+    def engine_kernel(*args):
+        raise AssertionError("the engine's kernel ran")
+
+    monkeypatch.setattr(engine, "integrate", engine_kernel)
+    spectrum = protocols.lyapunov_after(
+        scene.build_model(), scene.y0, 30, 40, section=scene.section,
+        options=IntegratorOptions(method=method), n_blocks=4,
+    )  # fmt: skip
+    assert math.isfinite(spectrum.lambda1)

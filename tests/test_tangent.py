@@ -14,7 +14,7 @@ from chaosmeas.sim.engine import IntegratorOptions, simulate
 from chaosmeas.sim.lyapunov import lyapunov_spectrum
 from chaosmeas.sim.models.friction import PAPER_LAW_II
 from chaosmeas.sim.models.paper import model_a, model_b
-from chaosmeas.sim.tangent import phase_jacobian, tangent_run
+from chaosmeas.sim.tangent import phase_jacobian, state_run, tangent_run
 from chaosmeas.sim.variational import jacobian
 
 
@@ -46,6 +46,51 @@ def test_the_state_takes_exactly_the_engines_steps(model, y0, t_end, method):
         engine.n_events,
     )
     np.testing.assert_array_equal(run.final_modes, engine.final_modes)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize(
+    ("model", "y0", "t_end", "section"),
+    [
+        # stroboscopic points after 3 dropped forcing periods, up to a target and to t_end
+        (_model_a(), [0.0, 1.0], 300.0, {"section_phase": 0.7, "transient": 3}),
+        (_model_a(), [0.0, 1.0], 300.0, {"section_phase": 0.7, "section_target": 20}),
+        # the event section of mass 2 past the engine's first buffer (256 rows): the engine
+        # grows it and resumes, the tangent driver's holds the target's rows from the start
+        (_model_b(), [0.0, 1.0, 0.0, 1.0], 5000.0, {"transient": 5, "section_target": 300}),
+        (_model_b(), [0.0, 1.0, 0.0, 1.0], 400.0, {"event_section_contact": 0}),
+    ],
+)
+def test_the_state_run_is_the_engines_run_bit_for_bit(model, y0, t_end, section, method):
+    """state_run (the tangent driver without columns) gives simulate's final state and
+    section points exactly: a Lyapunov run's warm-up and probe take it instead of the
+    engine (one compiled kernel, issue 16)."""
+    options = IntegratorOptions(method=method)
+    engine = simulate(model, y0, t_end, options=options, log_events=False, **section)
+    run = state_run(model, y0, t_end, options=options, **section)
+    assert engine.section_t.size >= 20
+    np.testing.assert_array_equal(run.section_t, engine.section_t)
+    np.testing.assert_array_equal(run.section_y, engine.section_y)
+    np.testing.assert_array_equal(run.final_y, engine.final_y)
+    np.testing.assert_array_equal(run.final_modes, engine.final_modes)
+    assert (run.final_t, run.status, run.section_kind, run.section_contact) == (
+        engine.final_t,
+        engine.status,
+        engine.section_kind,
+        engine.section_contact,
+    )
+    assert (run.n_steps, run.n_rejected, run.n_events) == (
+        engine.n_steps,
+        engine.n_rejected,
+        engine.n_events,
+    )
+
+
+def test_a_state_run_keeps_no_event_log_and_leaves_failures_to_the_engine():
+    with pytest.raises(InputError, match="no event log"):
+        state_run(_model_a(), [0.0, 1.0], 10.0, log_events=True)
+    with pytest.raises(SimulationError, match="max_steps"):
+        state_run(_model_a(), [0.3, -0.4], 50.0, options=IntegratorOptions(max_steps=10))
 
 
 @pytest.mark.parametrize(

@@ -602,7 +602,7 @@ def _grown_log(log: EventBuffer, counters: np.ndarray, k: int) -> EventBuffer:
     return log
 
 
-def _recorder(
+def new_recorder(
     model: StickSlipModel,
     t0: float,
     t_end: float,
@@ -611,7 +611,8 @@ def _recorder(
     transient: float,
     event_section_contact: int | None,
 ) -> tuple[Recorder, int]:
-    """The :class:`Recorder` of a run and the index of its first stroboscopic point."""
+    """The :class:`Recorder` of a run and the index of its first stroboscopic point (the
+    engine's and the tangent driver's, :func:`chaosmeas.sim.tangent.state_run`)."""
     k = model.n_contacts
     section_kind = SECTION_NONE
     phi = 0.0
@@ -761,7 +762,7 @@ def simulate(
     if transient < 0:
         raise InputError(f"transient {transient!r} must be >= 0")
     k = model.n_contacts
-    rec, m_start = _recorder(
+    rec, m_start = new_recorder(
         model, t0, t_end, sample_rate, section_phase, transient, event_section_contact
     )
     log = _event_buffer(model.n_state, log_events)
@@ -842,6 +843,7 @@ __all__ = [
     "contact_reactions",
     "contact_slip_velocity",
     "kernel_model",
+    "new_recorder",
     "partial_stick",
     "simulate",
     "slowest_period",

@@ -29,9 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from chaosmeas.errors import InputError
-from chaosmeas.sim.engine import IntegratorOptions, simulate
+from chaosmeas.sim.engine import IntegratorOptions
 from chaosmeas.sim.models.paper import StickSlipModel
-from chaosmeas.sim.tangent import tangent_run
+from chaosmeas.sim.tangent import state_run, tangent_run
 
 UNIT = "per unit nondimensional time"
 # how many points of the running estimate to keep
@@ -160,9 +160,8 @@ def lyapunov_spectrum(
     y = np.asarray(y0, dtype=np.float64)
     t_start = float(t0)
     if transient > 0:
-        warm = simulate(
-            model, y, t_start + transient, t0=t_start, options=options, log_events=False
-        )
+        # the engine's warm-up from the tangent driver (state_run): one kernel to compile
+        warm = state_run(model, y, t_start + transient, t0=t_start, options=options)
         y, t_start = warm.final_y, warm.final_t
     duration = periods * period
     t_end = t_start + duration

@@ -17,6 +17,12 @@ it has its crossings, or after :data:`MAX_PERIODS_PER_CROSSING` natural periods 
 crossing wanted (a parameter value may stop the motion from ever sticking): the one stop
 rule of every section run.
 
+The runs are the engine's (:func:`~chaosmeas.sim.engine.simulate`) unless a
+``simulator`` with its arguments is given: :func:`lyapunov_after` passes
+:func:`chaosmeas.sim.tangent.state_run`, the same trajectory and section points bit for bit
+from the tangent driver it needs for the exponents anyway, so that a first ``chaosmeas
+lyapunov`` compiles one kernel instead of two of the same size (issue 16).
+
 Caution (field notes): some orbits of model A contract by about 1 % per forcing period,
 so a few hundred transient periods can leave a long periodic orbit looking aperiodic;
 "no period found" means "not periodic yet" (the Lyapunov exponent decides).
@@ -26,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +47,7 @@ __all__ = [
     "Recording",
     "Section",
     "SectionRun",
+    "Simulator",
     "crossing_time_limit",
     "lyapunov_after",
     "period_length",
@@ -54,6 +62,11 @@ __all__ = [
 
 MAX_PERIODS_PER_CROSSING = 200
 """Natural periods 2 pi an autonomous run may take per section crossing it waits for."""
+
+Simulator = Callable[..., Trajectory]
+"""A run of the protocols: :func:`~chaosmeas.sim.engine.simulate` or a function taking
+its arguments (model, y0, t_end, t0, options, section and transient keywords,
+section_target, log_events=False) and returning its :class:`Trajectory`."""
 
 
 def period_length(model: StickSlipModel) -> float:
@@ -125,6 +138,7 @@ def section_run(
     options: IntegratorOptions | None = None,
     t0: float = 0.0,
     max_time: float | None = None,
+    simulator: Simulator = simulate,
 ) -> SectionRun:
     """``n_points`` section points after ``transient`` (module docstring), in one run.
 
@@ -134,7 +148,9 @@ def section_run(
         raise InputError(f"number of section points {n_points} must be >= 0")
     _check_transient(transient)
     if n_points == 0:
-        t, y = warm_up(model, y0, transient, section=section, options=options, t0=t0)
+        t, y = warm_up(
+            model, y0, transient, section=section, options=options, t0=t0, simulator=simulator
+        )
         empty = np.empty((0, model.n_state))
         return SectionRun(empty, np.empty(0), t, y, float(transient))
     if model.forced:
@@ -145,7 +161,7 @@ def section_run(
         dropped = _crossings(transient)
         target = dropped + n_points
         t_end = t0 + (crossing_time_limit(target) if max_time is None else max_time)
-    run = simulate(
+    run = simulator(
         model, y0, t_end, t0=t0, options=options, transient=dropped, log_events=False,
         section_target=target, **section.engine_arguments(model),
     )  # fmt: skip
@@ -170,6 +186,7 @@ def section_period(
     options: IntegratorOptions | None = None,
     t0: float = 0.0,
     max_time: float | None = None,
+    simulator: Simulator = simulate,
 ) -> SectionRun:
     """The whole protocol: warm up, ``n_points`` section points, then their period.
 
@@ -179,7 +196,7 @@ def section_period(
     """
     run = section_run(
         model, y0, transient, n_points, section=section, options=options, t0=t0,
-        max_time=max_time,
+        max_time=max_time, simulator=simulator,
     )  # fmt: skip
     found = detect_period(run.points, max_period, tol) if len(run.points) >= 2 else None
     return dataclasses.replace(run, period=found)
@@ -193,6 +210,7 @@ def warm_up(
     section: Section = Section(),
     options: IntegratorOptions | None = None,
     t0: float = 0.0,
+    simulator: Simulator = simulate,
 ) -> tuple[float, np.ndarray]:
     """(t, y) after ``transient`` forcing periods (forced) or section crossings
     (autonomous: the state at the last dropped crossing, so the next run's first
@@ -202,9 +220,12 @@ def warm_up(
         return float(t0), y.copy()
     if model.forced:
         t_end = t0 + _check_transient(transient) * period_length(model)
-        run = simulate(model, y, t_end, t0=t0, options=options, log_events=False)
+        run = simulator(model, y, t_end, t0=t0, options=options, log_events=False)
         return float(run.final_t), run.final_y.copy()
-    run = section_run(model, y, 0.0, _crossings(transient), section=section, options=options, t0=t0)
+    run = section_run(
+        model, y, 0.0, _crossings(transient), section=section, options=options, t0=t0,
+        simulator=simulator,
+    )  # fmt: skip
     return run.final_t, run.final_y
 
 
@@ -297,10 +318,15 @@ def lyapunov_after(
     Poincaré section of a forced model repeats with a period p <= ``max_period`` after
     the warm-up, the blocks are re-cut into whole orbits (:func:`whole_orbit_blocks`);
     the spectrum's notes say so.
+
+    The warm-up and that probe of the section run on the tangent driver
+    (:func:`chaosmeas.sim.tangent.state_run`: the engine's trajectory and section points
+    bit for bit), so a first run compiles that one kernel, not the engine's beside it.
     """
     from chaosmeas.sim.lyapunov import lyapunov_spectrum
+    from chaosmeas.sim.tangent import state_run
 
-    t, y = warm_up(model, y0, transient, section=section, options=options)
+    t, y = warm_up(model, y0, transient, section=section, options=options, simulator=state_run)
     spectrum = lyapunov_spectrum(
         model, y, periods=periods, transient_periods=0.0, t0=t, options=options,
         n_blocks=n_blocks,
@@ -309,7 +335,7 @@ def lyapunov_after(
         return spectrum
     probe = section_period(
         model, y, 0.0, 3 * max_period, max_period=max_period, section=section,
-        options=options, t0=t,
+        options=options, t0=t, simulator=state_run,
     )  # fmt: skip
     return with_whole_orbit_blocks(spectrum, model, probe.period)
 

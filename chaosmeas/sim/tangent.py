@@ -35,6 +35,12 @@ argument (:func:`chaosmeas.sim.integrator.scheme`: None for DP5(4)) and selects 
 method's functions as the engine does, by ``if method is None:`` statements numba prunes
 before typing, one compiled driver per method.
 
+The same driver without tangent columns (:func:`state_run`) is the engine's run of the
+state alone, with the engine's section recorder on the same dense output: a Lyapunov run's
+warm-up and section probe take it, so that a first ``chaosmeas lyapunov`` compiles this one
+kernel and not the engine's beside it (issue 16: two kernels of the same size, about 29 s
+of compilation each).
+
 A stick makes S singular: the column that collapses there (|R_ii| below COLLAPSE_TOL
 times the size of S) is dropped (exponent minus infinity). For an autonomous model the
 first column is held on the flow f(y) at every QR (its exponent is the trivial 0).
@@ -45,12 +51,13 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from chaosmeas.errors import InputError, SimulationError
-from chaosmeas.sim import bernstein, dop853, dynamics, events, integrator, variational
+from chaosmeas.sim import bernstein, dop853, dynamics, events, integrator, observe, variational
 from chaosmeas.sim.bernstein import first_slip_event_poly, poly_scratch
 from chaosmeas.sim.compiled import COMPILED_ONLY, announce_compilation, refresh_if_sources_changed
 from chaosmeas.sim.dop853 import (
@@ -75,15 +82,21 @@ from chaosmeas.sim.dynamics import (
     update_phase,
 )
 from chaosmeas.sim.engine import (
+    BUFFER_FULL,
     DONE,
     ERR_BREAKAWAY,
     ERR_CHATTER,
+    ERR_MAX_EVENTS,
     ERR_MAX_STEPS,
     ERR_NONFINITE,
     ERR_STIFF,
     ERR_UNDERFLOW,
+    SECTION_TARGET,
     IntegratorOptions,
+    Status,
+    Trajectory,
     model_tolerances,
+    new_recorder,
     partial_stick,
     simulate,
 )
@@ -106,6 +119,7 @@ from chaosmeas.sim.integrator import (
     attempt_step,
     dense_value,
     fill_dense,
+    linear_dense,
     new_stepper,
     next_step_size,
     scheme,
@@ -113,6 +127,17 @@ from chaosmeas.sim.integrator import (
 from chaosmeas.sim.models import friction
 from chaosmeas.sim.models.friction import dmu_slip
 from chaosmeas.sim.models.paper import StickSlipModel
+from chaosmeas.sim.observe import (
+    C_SECTIONS,
+    N_COUNTERS,
+    SECTION_EVENT,
+    SECTION_NONE,
+    SECTION_STROBOSCOPIC,
+    EventLog,
+    Recorder,
+    next_record_time,
+    record_interval,
+)
 from chaosmeas.sim.variational import (
     flow,
     projected_inverse_mass,
@@ -410,9 +435,22 @@ def _record_sums(q, kc, sums, scratch_q, scratch_sums, autonomous, flow_norm, md
 # the driver
 
 
+class StateWatch(NamedTuple):
+    """What the tangent driver records of the state itself, and when it stops early: the
+    engine's section recorder (:class:`~chaosmeas.sim.observe.Recorder`, stroboscopic or
+    event section, no uniform samples) with its counters, and the engine's section target
+    (stop once that many section points exist; -1: never). A :func:`state_run` needs it;
+    a :func:`tangent_run` records nothing (section kind none)."""
+
+    rec: Recorder
+    counters: np.ndarray
+    section_target: np.int64
+
+
 @njit(cache=True, error_model="numpy")
 def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_error,
-                      sums_out, k_out, stats, method, partial_stick):  # fmt: skip
+                      sums_out, k_out, stats, method, partial_stick, directions,
+                      watch):  # fmt: skip
     """Integrate the state y (modes ``modes``, both updated in place) from t0 to t_end
     with the tangent columns Q (start: identity, projected onto a stick), as the engine's
     :func:`~chaosmeas.sim.engine.integrate` does the state alone (same steps, events and
@@ -422,9 +460,21 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
     (:func:`chaosmeas.sim.integrator.scheme`: None for DP5(4), a DOP853 tag otherwise;
     one compiled driver per method, the DP5(4) one without DOP853's code);
     partial_stick: as for the engine's kernel (None compiles it without the stuck-release
-    search, :func:`chaosmeas.sim.engine.partial_stick`).
-    Returns (code, t): an engine code (DONE, ERR_*)."""
+    search, :func:`chaosmeas.sim.engine.partial_stick`). directions: carry the tangent
+    columns (False: the state alone, with no tangent work; a runtime flag, not a compiled
+    branch, so that a Lyapunov run's warm-up and section probe share this one compiled
+    driver). watch: :class:`StateWatch`, the section points recorded as the engine
+    records them (:func:`chaosmeas.sim.observe.record_interval` on the same dense output,
+    the event section's state after the switch) and the section target.
+    Returns (code, t): an engine code (DONE, SECTION_TARGET, BUFFER_FULL, ERR_*)."""
     rtol, atol, event_tol = tol.rtol, tol.atol, tol.event_tol
+    rec, counters, section_target = watch.rec, watch.counters, watch.section_target
+    sections_t, sections_y = rec.sections_t, rec.sections_y
+    section_room = sections_t.size
+    event_section = rec.section_kind == SECTION_EVENT
+    section_contact = rec.section_contact
+    t_record = next_record_time(rec, counters)
+    autonomous = autonomous and directions  # the flow column is a tangent direction
     k = modes.size
     m = y.size
     n = m // 2
@@ -464,9 +514,11 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
     scratch_q = np.empty((m, m))
     scratch_sums = np.empty(m)
     sums = np.zeros(m)
+    rec_y = np.empty(m)
     for i in range(m):
         qt[i, i] = 1.0
-    project_on_stick(mdl, modes, qt, tmp)
+    if directions:
+        project_on_stick(mdl, modes, qt, tmp)
     t = t0
     flow_norm = 1.0
     flow_new = 1.0
@@ -474,7 +526,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
         flow_norm = set_flow_column(mdl, t, y, modes, qt, vwork, 1.0)
         for i in range(m):
             qt[0, i] /= flow_norm
-    kc = gram_schmidt(qt, m, sums, COLLAPSE_TOL)
+    kc = gram_schmidt(qt, m, sums, COLLAPSE_TOL) if directions else 0
     for i in range(m):
         sums[i] = 0.0
     h_clock = 1e-3
@@ -497,11 +549,20 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
             window_events = 0
         if t >= t_end:
             break
+        if section_target >= 0 and counters[C_SECTIONS] >= section_target:
+            code = SECTION_TARGET
+            break
         if n_steps >= tol.max_steps:
             code = ERR_MAX_STEPS
             break
+        if counters[C_SECTIONS] > section_room:
+            code = BUFFER_FULL
+            break
         if window_events > tol.max_events_per_time:
             code = ERR_CHATTER
+            break
+        if tol.max_events >= 0 and n_events > tol.max_events:
+            code = ERR_MAX_EVENTS
             break
         mask = stuck_mask(modes)
         contact = -1
@@ -529,6 +590,12 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                              i_s)  # fmt: skip
                 i_s += 1
             span = t_b - t
+            if t_b >= t_record:  # the section points of the phase, as the engine's
+                linear_dense(rc, y, span)
+                if record_interval(rc, t, span, t_b, rec, counters, rec_y):
+                    code = BUFFER_FULL
+                    break
+                t_record = next_record_time(rec, counters)
             for i in range(n):
                 y[2 * i] += y[2 * i + 1] * span
             for c in range(kc):
@@ -556,6 +623,12 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
             resolution = 8.0 * 2.220446049250313e-16 * max(1.0, abs(t))
             if last and h <= resolution:
                 # as the engine: the time left is below the resolution of t
+                if t_end >= t_record:
+                    linear_dense(rc, y, h)
+                    if record_interval(rc, t, h, t_end, rec, counters, rec_y):
+                        code = BUFFER_FULL
+                        break
+                    t_record = next_record_time(rec, counters)
                 for i in range(n):
                     y[2 * i] += y[2 * i + 1] * h
                 for c in range(kc):
@@ -589,7 +662,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                 n_rejected += 1
                 rejected = True
                 continue
-            if err <= 1.0 or tangent_error:
+            if directions and (err <= 1.0 or tangent_error):
                 if method is None:
                     err = tangent_step_dp54(
                         g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, y_new, qt, kc,
@@ -621,7 +694,8 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                 small_steps = 0
             if method is None:
                 fill_dense(y, h, ks, y_new, rc)
-                tangent_dense_dp54(h, qt, kc, kq, q_new, rq)
+                if directions:
+                    tangent_dense_dp54(h, qt, kc, kq, q_new, rq)
                 theta_event, contact = first_slip_event(
                     g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
                 )
@@ -630,10 +704,11 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                     g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y,
                     ks, y_stage, y_new, rc,
                 )  # fmt: skip
-                tangent_dense_dop853(
-                    g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, qt, kc, kq, q_new,
-                    rq, q_stage, y_s, jac,
-                )  # fmt: skip
+                if directions:
+                    tangent_dense_dop853(
+                        g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, qt, kc, kq,
+                        q_new, rq, q_stage, y_s, jac,
+                    )  # fmt: skip
                 theta_event, contact = first_slip_event_poly(
                     g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h, poly
                 )
@@ -647,6 +722,13 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
             t_stop = t_end if (contact < 0 and last) else t + h
             if contact >= 0:
                 t_stop = t + theta_event * h
+            # the section points up to t + h or the event, as the engine records them
+            t_seen = t + h if contact < 0 else t_stop
+            if t_seen >= t_record:
+                if record_interval(rc, t, h, t_seen, rec, counters, rec_y):
+                    code = BUFFER_FULL
+                    break
+                t_record = next_record_time(rec, counters)
             while i_s < n_s and s_t[i_s] <= t_stop:
                 theta = min(max((s_t[i_s] - t) / h, 0.0), 1.0)
                 dense_value(rc, theta, y_s)
@@ -710,13 +792,22 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                 window_events += 1
                 if modes[j] == 0:
                     sticks = True
+                if event_section and j == section_contact and before[j] == 0:
+                    # the event section: the state after the breakaway, as the engine's
+                    # log_changes records it (a full buffer ends the run at the loop top)
+                    i_sec = counters[C_SECTIONS]
+                    if i_sec < section_room:
+                        sections_t[i_sec] = t
+                        for i in range(m):
+                            sections_y[i_sec, i] = y[i]
+                    counters[C_SECTIONS] = i_sec + 1
         # the tangent: QR before the jump (so a collapse under S is unambiguous), Q <- S Q
         if autonomous:
             flow_new = set_flow_column(mdl, t, y_minus, before, qt, vwork, flow_norm)
         kc = gram_schmidt(qt, kc, sums, 1e-300)
         if autonomous:
             flow_norm = flow_new
-        if saltation(mdl, t, y_minus, before, y, modes, vwork, sal) >= 0:
+        if directions and saltation(mdl, t, y_minus, before, y, modes, vwork, sal) >= 0:
             size = apply_saltation(sal, qt, kc, tmp)
             if autonomous:
                 flow_new = set_flow_column(mdl, t, y, modes, qt, vwork, flow_norm)
@@ -737,7 +828,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
 # numba's cache stamp covers the defining file only; the kernel compiles in these modules
 refresh_if_sources_changed(
     integrate_tangent, sys.modules[__name__], variational, dynamics, events, integrator,
-    dop853, bernstein, friction,
+    dop853, bernstein, observe, friction,
 )  # fmt: skip
 
 
@@ -780,28 +871,15 @@ def tangent_run(
     read. ``tangent_error``: the tangent columns enter the step-size control too (else the
     state alone decides the steps, and the trajectory is exactly the engine's).
     ``options.method`` picks the Runge-Kutta method of state and tangent alike."""
-    options = options or IntegratorOptions()
-    y = np.array(y0, dtype=np.float64).ravel()
-    if y.size != model.n_state or not np.all(np.isfinite(y)):
-        raise InputError(f"initial state must be {model.n_state} finite numbers")
-    t0, t_end = float(t0), float(t_end)
+    y, t0, t_end, options = _start(model, y0, t0, t_end, options)
     s_t = np.ascontiguousarray(sample_times, dtype=np.float64)
     if s_t.size and (s_t[0] <= t0 or s_t[-1] > t_end or np.any(np.diff(s_t) <= 0)):
         raise InputError("sample times must increase within (t0, t_end]")
-    mdl = kernel_model(model)
-    tol = model_tolerances(model, options)
-    modes = np.zeros(model.n_contacts, dtype=np.int64)
     y_start = y.copy()
-    sums = np.zeros((s_t.size, model.n_state))
-    k_out = np.zeros(s_t.size, dtype=np.int64)
-    stats = np.zeros(3, dtype=np.int64)
-    args = (mdl, tol, y, modes, t0, t_end, s_t, not model.forced, bool(tangent_error), sums,
-            k_out, stats, scheme(options.method), partial_stick(mdl))  # fmt: skip
-    # one specialisation per method and partial_stick: announce the one this scene needs
-    announce_compilation((integrate_tangent, args), decide_initial_modes)
-    decide_initial_modes(mdl, t0, y, modes)
-    initial_modes = modes.copy()
-    code, t_final = integrate_tangent(*args)
+    watch = _watch(_no_section(model), 0, None)
+    code, t_final, sums, k_out, stats, modes, initial_modes = _drive(
+        model, y, t0, t_end, s_t, options, True, tangent_error, watch
+    )
     if code != DONE:
         # the engine meets the same trouble on the same steps: let it say what it is
         simulate(model, y_start, t_end, t0=t0, options=options, log_events=False)
@@ -820,11 +898,152 @@ def tangent_run(
     )
 
 
+def state_run(
+    model: StickSlipModel,
+    y0,
+    t_end: float,
+    *,
+    t0: float = 0.0,
+    options: IntegratorOptions | None = None,
+    section_phase: float | None = None,
+    transient: float = 0.0,
+    event_section_contact: int | None = None,
+    section_target: int | None = None,
+    log_events: bool = False,
+) -> Trajectory:
+    """:func:`chaosmeas.sim.engine.simulate` without samples and event log, through the
+    tangent driver with no tangent columns: the same steps, events and section points
+    (bit for bit: the driver takes the engine's steps and records the section with the
+    engine's recorder on the same dense output), from the one kernel a Lyapunov run
+    compiles anyway.
+
+    Why (issue 16): a first ``chaosmeas lyapunov`` compiled the engine's kernel for its
+    warm-up and section probe beside the tangent driver for the exponents, two kernels of
+    the same size; with this, the protocols of :mod:`chaosmeas.sim.protocols` run on the
+    tangent driver alone (their ``simulator``). The arguments mean what they mean for
+    ``simulate``; ``log_events`` must be False (no event log is kept, as with
+    ``simulate(..., log_events=False)``). A run the driver cannot finish (a failure, a
+    full section buffer) is left to the engine, which says what stopped it or finishes
+    it: only such a run compiles the engine.
+    """
+    if log_events:
+        raise InputError("state_run keeps no event log: use simulate for one")
+    y, t0, t_end, options = _start(model, y0, t0, t_end, options)
+    if not (t_end >= t0):
+        raise InputError(f"t_end = {t_end} must not be before t0 = {t0}")
+    if transient < 0:
+        raise InputError(f"transient {transient!r} must be >= 0")
+    rec, m_start = new_recorder(model, t0, t_end, None, section_phase, transient,
+                                event_section_contact)  # fmt: skip
+    if rec.section_kind == SECTION_EVENT:
+        # the rows the run can fill before it stops (the engine grows its buffer)
+        rows = (section_target if section_target is not None else 0) + model.n_contacts + 1
+        rec = rec._replace(
+            sections_t=np.zeros(max(rows, rec.sections_t.size)),
+            sections_y=np.zeros((max(rows, rec.sections_t.size), model.n_state)),
+        )
+    y_start = y.copy()
+    watch = _watch(rec, m_start, section_target)
+    code, t_final, _, _, stats, modes, initial_modes = _drive(
+        model, y, t0, t_end, np.empty(0), options, False, False, watch
+    )
+    if code not in (DONE, SECTION_TARGET):
+        return simulate(
+            model, y_start, t_end, t0=t0, options=options, section_phase=section_phase,
+            transient=transient, event_section_contact=event_section_contact,
+            section_target=section_target, log_events=False,
+        )  # fmt: skip
+    n_found = int(watch.counters[C_SECTIONS])
+    first = int(transient) if rec.section_kind == SECTION_EVENT else 0
+    kind = {SECTION_NONE: "none", SECTION_STROBOSCOPIC: "stroboscopic", SECTION_EVENT: "event"}
+    contact = int(rec.section_contact)
+    no_events = np.zeros(0)
+    return Trajectory(
+        t=np.zeros(0),
+        y=np.zeros((0, model.n_state)),
+        state_names=model.state_names,
+        section_t=rec.sections_t[first:n_found].copy(),
+        section_y=rec.sections_y[first:n_found].copy(),
+        section_kind=kind[int(rec.section_kind)],
+        section_contact=None if contact < 0 else contact,
+        events=EventLog(
+            t=no_events,
+            contact=no_events.astype(np.int64),
+            mode_from=no_events.astype(np.int64),
+            mode_to=no_events.astype(np.int64),
+            y=np.zeros((0, model.n_state)),
+        ),
+        initial_modes=initial_modes,
+        final_t=float(t_final),
+        final_y=y,
+        final_modes=modes,
+        n_steps=int(stats[0]),
+        n_rejected=int(stats[1]),
+        n_events=int(stats[2]),
+        status=Status.REACHED_END if code == DONE else Status.SECTION_TARGET,
+    )
+
+
+def _start(model: StickSlipModel, y0, t0: float, t_end: float, options):
+    """The checked initial state (a fresh array), times and options of a driver run."""
+    options = options or IntegratorOptions()
+    y = np.array(y0, dtype=np.float64).ravel()
+    if y.size != model.n_state or not np.all(np.isfinite(y)):
+        raise InputError(f"initial state must be {model.n_state} finite numbers")
+    return y, float(t0), float(t_end), options
+
+
+def _no_section(model: StickSlipModel) -> Recorder:
+    """A recorder that records nothing (a tangent run's): of the engine's types, so that
+    both kinds of run call the one compiled driver."""
+    return Recorder(
+        t0=0.0,
+        rate=0.0,
+        section_kind=np.int64(SECTION_NONE),
+        phi=0.0,
+        eta=1.0,
+        section_contact=np.int64(-1),
+        samples_t=np.zeros(0),
+        samples_y=np.zeros((0, model.n_state)),
+        sections_t=np.zeros(0),
+        sections_y=np.zeros((0, model.n_state)),
+    )
+
+
+def _watch(rec: Recorder, m_start: int, section_target: int | None) -> StateWatch:
+    counters = np.zeros(N_COUNTERS, dtype=np.int64)
+    counters[observe.C_SECTION_NEXT] = m_start
+    target = np.int64(-1 if section_target is None else section_target)
+    return StateWatch(rec=rec, counters=counters, section_target=target)
+
+
+def _drive(model, y, t0, t_end, s_t, options, directions, tangent_error, watch):
+    """One call of the compiled driver from (t0, y) (y and the modes updated in place):
+    (code, t, log sums, directions left, stats, final modes, initial modes)."""
+    mdl = kernel_model(model)
+    tol = model_tolerances(model, options)
+    modes = np.zeros(model.n_contacts, dtype=np.int64)
+    sums = np.zeros((s_t.size, model.n_state))
+    k_out = np.zeros(s_t.size, dtype=np.int64)
+    stats = np.zeros(3, dtype=np.int64)
+    args = (mdl, tol, y, modes, t0, t_end, s_t, not model.forced, bool(tangent_error), sums,
+            k_out, stats, scheme(options.method), partial_stick(mdl), bool(directions),
+            watch)  # fmt: skip
+    # one specialisation per method and partial_stick: announce the one this scene needs
+    announce_compilation((integrate_tangent, args), decide_initial_modes)
+    decide_initial_modes(mdl, t0, y, modes)
+    initial_modes = modes.copy()
+    code, t_final = integrate_tangent(*args)
+    return code, t_final, sums, k_out, stats, modes, initial_modes
+
+
 __all__ = [
     "COLLAPSE_TOL",
+    "StateWatch",
     "TangentRun",
     "gram_schmidt",
     "phase_jacobian",
+    "state_run",
     "tangent_run",
     "tangent_stages",
 ]
