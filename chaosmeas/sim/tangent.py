@@ -431,6 +431,18 @@ def _record_sums(q, kc, sums, scratch_q, scratch_sums, autonomous, flow_norm, md
     k_out[i_s] = k
 
 
+@njit(**COMPILED_ONLY)
+def _record_section(rc, t_a, h, t_b, rec, counters, scratch):
+    """The engine's section points in (t_a, t_b] from the dense output ``rc`` of
+    [t_a, t_a + h] (:func:`chaosmeas.sim.observe.record_interval`). Returns the time of the
+    next point to record (inf: none), or -1 when the buffer is full. One call, not inlined:
+    the driver meets it about once per forcing period, and each inlined copy of the
+    recorder's next-time logic costs compile time in the driver (issue 16)."""
+    if record_interval(rc, t_a, h, t_b, rec, counters, scratch):
+        return -1.0
+    return next_record_time(rec, counters)
+
+
 # ---------------------------------------------------------------------------------------
 # the driver
 
@@ -592,10 +604,10 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
             span = t_b - t
             if t_b >= t_record:  # the section points of the phase, as the engine's
                 linear_dense(rc, y, span)
-                if record_interval(rc, t, span, t_b, rec, counters, rec_y):
+                t_record = _record_section(rc, t, span, t_b, rec, counters, rec_y)
+                if t_record < 0.0:
                     code = BUFFER_FULL
                     break
-                t_record = next_record_time(rec, counters)
             for i in range(n):
                 y[2 * i] += y[2 * i + 1] * span
             for c in range(kc):
@@ -625,10 +637,10 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                 # as the engine: the time left is below the resolution of t
                 if t_end >= t_record:
                     linear_dense(rc, y, h)
-                    if record_interval(rc, t, h, t_end, rec, counters, rec_y):
+                    t_record = _record_section(rc, t, h, t_end, rec, counters, rec_y)
+                    if t_record < 0.0:
                         code = BUFFER_FULL
                         break
-                    t_record = next_record_time(rec, counters)
                 for i in range(n):
                     y[2 * i] += y[2 * i + 1] * h
                 for c in range(kc):
@@ -725,10 +737,10 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
             # the section points up to t + h or the event, as the engine records them
             t_seen = t + h if contact < 0 else t_stop
             if t_seen >= t_record:
-                if record_interval(rc, t, h, t_seen, rec, counters, rec_y):
+                t_record = _record_section(rc, t, h, t_seen, rec, counters, rec_y)
+                if t_record < 0.0:
                     code = BUFFER_FULL
                     break
-                t_record = next_record_time(rec, counters)
             while i_s < n_s and s_t[i_s] <= t_stop:
                 theta = min(max((s_t[i_s] - t) / h, 0.0), 1.0)
                 dense_value(rc, theta, y_s)
