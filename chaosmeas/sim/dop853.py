@@ -516,6 +516,15 @@ def _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, 
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def forcing_phase(eta, t):
+    """(cos eta t, sin eta t) at a step's start, the pair :func:`shifted_cos` shifts to
+    every stage time; (1, 0) for an autonomous model (eta = 0: no forcing to shift)."""
+    if eta == 0.0:
+        return 1.0, 0.0
+    return math.cos(eta * t), math.sin(eta * t)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def attempt_step(
     g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
     first_stage, rtol, atol,
@@ -526,9 +535,23 @@ def attempt_step(
     Stages ``first_stage``..11 are evaluated (stage 0 is carried over when FSAL applies),
     y_new = y + h sum_s b_s k_s. Returns the scaled error norm of DOP853 (module docstring).
     """
+    cos_a, sin_a = forcing_phase(eta, t)
+    return attempt_step_at(
+        g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage,
+        y_new, first_stage, rtol, atol, cos_a, sin_a,
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def attempt_step_at(
+    g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
+    first_stage, rtol, atol, cos_a, sin_a,
+):  # fmt: skip
+    """:func:`attempt_step` with (cos_a, sin_a) = :func:`forcing_phase` (eta, t) given: the
+    engine takes the pair once per step start for the attempts from it and the dense output
+    (:func:`fill_dense_at`), instead of a cosine and sine in each (a rejected attempt
+    restarts from the same t)."""
     m = y.size
-    cos_a = math.cos(eta * t) if eta != 0.0 else 1.0  # autonomous: no forcing to shift
-    sin_a = math.sin(eta * t) if eta != 0.0 else 0.0
     for st in range(first_stage, DOP_STAGES):
         _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
                y_stage, st, cos_a, sin_a)  # fmt: skip
@@ -588,8 +611,20 @@ def fill_dense(
     """Dense-output rows rc (CONTD8, module docstring) of the accepted step from y to
     y_new: evaluates the last stage f(t + h, y_new) into ks[DOP_FSAL] (the next step's
     first) and the three extra stages 13..15."""
-    cos_a = math.cos(eta * t) if eta != 0.0 else 1.0  # autonomous: no forcing to shift
-    sin_a = math.sin(eta * t) if eta != 0.0 else 0.0
+    cos_a, sin_a = forcing_phase(eta, t)
+    fill_dense_at(
+        g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage,
+        y_new, rc, cos_a, sin_a,
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def fill_dense_at(
+    g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
+    rc, cos_a, sin_a,
+):  # fmt: skip
+    """:func:`fill_dense` with (cos_a, sin_a) = :func:`forcing_phase` (eta, t) given (see
+    :func:`attempt_step_at`)."""
     cos_t = shifted_cos(cos_a, sin_a, eta * t, eta * h) if eta != 0.0 else 0.0
     phase_field(
         g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_new, ks, DOP_FSAL

@@ -334,6 +334,9 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
     steps_this_call = 0
     need_k1 = True
     rejected = False  # the last step attempt was rejected (DOP853 does not grow h then)
+    # DOP853: cos and sin of eta t at the step's start, taken once for the attempts from t
+    # and the dense output (t_phase: the t they belong to)
+    cos_a, sin_a, t_phase = 1.0, 0.0, math.nan
     t_record = next_record_time(rec, counters)
     while True:
         t = clock[CLOCK_T]
@@ -386,9 +389,12 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
                 y_stage, y_new, first_stage, rtol, atol,
             )  # fmt: skip
         else:
-            err = dop853.attempt_step(
+            if t != t_phase:
+                cos_a, sin_a = dop853.forcing_phase(eta, t)
+                t_phase = t
+            err = dop853.attempt_step_at(
                 g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-                y_stage, y_new, first_stage, rtol, atol,
+                y_stage, y_new, first_stage, rtol, atol, cos_a, sin_a,
             )  # fmt: skip
         need_k1 = False
         counters[C_STEPS] += 1
@@ -426,9 +432,9 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
                 g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
             )
         else:
-            dop853.fill_dense(
+            dop853.fill_dense_at(
                 g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-                y_stage, y_new, rc,
+                y_stage, y_new, rc, cos_a, sin_a,
             )  # fmt: skip
             theta_event, contact = first_slip_event_poly(
                 g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h, poly
