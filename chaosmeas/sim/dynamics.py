@@ -328,8 +328,12 @@ def phase_field(g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t,
         s_j = modes[j]
         if s_j == 0:
             continue
-        w = 0.0
-        for l in range(n):
+        # the contact's velocity G_j p, started from its first term rather than 0.0 + it:
+        # one addition less in the chain from a stage's state to its derivative, which
+        # bounds the speed of the stages (the same value: mu sees sgn * (vs w - v0), in
+        # which w = -0.0 and +0.0 give the same mu)
+        w = g[j, 0] * y[1]
+        for l in range(1, n):
             w += g[j, l] * y[2 * l + 1]
         mu = mu_slip(fcode, fp, s_j * (vs * w - v0))
         for i in range(n):
