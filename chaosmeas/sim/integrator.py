@@ -81,9 +81,9 @@ class IntegratorOptions:
     on their dense output with the same guarantees, and every hard case of
     docs/robustness.md is tested with both. At the default rtol 1e-10 DOP853 is the
     cheaper one (benchmarks/results/bench_methods.txt): on the 11 bundled scenes, run as
-    ``chaosmeas simulate`` runs them, 0.85 against 1.61 CPU s in all (no scene dearer,
+    ``chaosmeas simulate`` runs them, 0.77 against 1.46 CPU s in all (no scene dearer,
     3.4-10x fewer step attempts, errors against an rtol 1e-13 reference 0.04-5x DP54's),
-    on the labelled set's generators at their rtol 1e-9 2.5 against 4.6 CPU s, and on
+    on the labelled set's generators at their rtol 1e-9 2.3 against 4.2 CPU s, and on
     model A at eta = 2.1625 about twice DP54's periods per second (bench_sim.txt). DP54
     stays the default because DOP853's kernels cost more to compile, once per install,
     than they save: with DOP853 the default, a first ``simulate model_a`` from an empty
