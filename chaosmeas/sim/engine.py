@@ -101,6 +101,7 @@ from chaosmeas.sim.observe import (
     log_changes,
     next_record_time,
     record_interval,
+    record_until,
 )
 
 # kernel return codes
@@ -372,9 +373,9 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
             # below the resolution of t, so finish with the state as it is (positions
             # moved on), instead of a step that would underflow
             linear_dense(rc, y, h)
-            if record_interval(rc, t, h, t_end, rec, counters, work.y):
+            t_record = record_until(rc, t, h, t_end, rec, counters, work.y)
+            if t_record < 0.0:
                 return BUFFER_FULL
-            t_record = next_record_time(rec, counters)
             _move_stuck(y, h)
             clock[CLOCK_T] = t_end
             continue
@@ -450,9 +451,9 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
         if contact < 0:
             # most steps hold no sample and no section point: skip the call for them
             if t + h >= t_record:
-                if record_interval(rc, t, h, t + h, rec, counters, work.y):
+                t_record = record_until(rc, t, h, t + h, rec, counters, work.y)
+                if t_record < 0.0:
                     return BUFFER_FULL
-                t_record = next_record_time(rec, counters)
             clock[CLOCK_T] = t_end if last else t + h
             for i in range(m):
                 y[i] = y_new[i]
@@ -471,9 +472,9 @@ def integrate(mdl, tol, run, rec, log, stop, method, partial_stick):
 
         t_event = t + theta_event * h
         dense_value(rc, theta_event, y_event)
-        if record_interval(rc, t, h, t_event, rec, counters, work.y):
+        t_record = record_until(rc, t, h, t_event, rec, counters, work.y)
+        if t_record < 0.0:
             return BUFFER_FULL
-        t_record = next_record_time(rec, counters)
         for i in range(m):
             y[i] = y_event[i]
         clock[CLOCK_T] = t_event

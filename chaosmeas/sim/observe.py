@@ -184,6 +184,17 @@ def record_interval(rc, t_a, h, t_b, rec, counters, scratch):
 
 
 @njit(**COMPILED_ONLY)
+def record_until(rc, t_a, h, t_b, rec, counters, scratch):
+    """:func:`record_interval` of (t_a, t_b], then the time of the next point to record
+    (:func:`next_record_time`; inf: none), or -1 when a buffer is full. The drivers' one
+    call after a phase or a step that reached a recording time: one compiled function,
+    not the recorder's next-time logic inlined at each site of each driver (issue 16)."""
+    if record_interval(rc, t_a, h, t_b, rec, counters, scratch):
+        return -1.0
+    return next_record_time(rec, counters)
+
+
+@njit(**COMPILED_ONLY)
 def log_changes(t, y_event, y, before, modes, rec, log, counters):
     """Count, log and section the mode changes before -> modes at time t: the log keeps
     the state y_event on the switching surface, the event section the state y after it."""

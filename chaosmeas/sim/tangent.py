@@ -136,7 +136,7 @@ from chaosmeas.sim.observe import (
     EventLog,
     Recorder,
     next_record_time,
-    record_interval,
+    record_until,
 )
 from chaosmeas.sim.variational import (
     flow,
@@ -431,18 +431,6 @@ def _record_sums(q, kc, sums, scratch_q, scratch_sums, autonomous, flow_norm, md
     k_out[i_s] = k
 
 
-@njit(**COMPILED_ONLY)
-def _record_section(rc, t_a, h, t_b, rec, counters, scratch):
-    """The engine's section points in (t_a, t_b] from the dense output ``rc`` of
-    [t_a, t_a + h] (:func:`chaosmeas.sim.observe.record_interval`). Returns the time of the
-    next point to record (inf: none), or -1 when the buffer is full. One call, not inlined:
-    the driver meets it about once per forcing period, and each inlined copy of the
-    recorder's next-time logic costs compile time in the driver (issue 16)."""
-    if record_interval(rc, t_a, h, t_b, rec, counters, scratch):
-        return -1.0
-    return next_record_time(rec, counters)
-
-
 # ---------------------------------------------------------------------------------------
 # the driver
 
@@ -604,7 +592,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
             span = t_b - t
             if t_b >= t_record:  # the section points of the phase, as the engine's
                 linear_dense(rc, y, span)
-                t_record = _record_section(rc, t, span, t_b, rec, counters, rec_y)
+                t_record = record_until(rc, t, span, t_b, rec, counters, rec_y)
                 if t_record < 0.0:
                     code = BUFFER_FULL
                     break
@@ -637,7 +625,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                 # as the engine: the time left is below the resolution of t
                 if t_end >= t_record:
                     linear_dense(rc, y, h)
-                    t_record = _record_section(rc, t, h, t_end, rec, counters, rec_y)
+                    t_record = record_until(rc, t, h, t_end, rec, counters, rec_y)
                     if t_record < 0.0:
                         code = BUFFER_FULL
                         break
@@ -737,7 +725,7 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
             # the section points up to t + h or the event, as the engine records them
             t_seen = t + h if contact < 0 else t_stop
             if t_seen >= t_record:
-                t_record = _record_section(rc, t, h, t_seen, rec, counters, rec_y)
+                t_record = record_until(rc, t, h, t_seen, rec, counters, rec_y)
                 if t_record < 0.0:
                     code = BUFFER_FULL
                     break
