@@ -74,3 +74,55 @@ def test_welch_in_blocks_is_scipys_average_in_bounded_blocks(monkeypatch):
         f, p = spectrum.welch_in_blocks(x, 2.5, nperseg)
         np.testing.assert_array_equal(f, f_ref)
         np.testing.assert_allclose(p, p_ref, rtol=1e-12, atol=1e-15 * p_ref.max())
+
+
+def _lines_by_peak(p, contrast, neighbourhood):
+    """The definition, one peak at a time: a peak's contrast is its density over the
+    median of the mirrored spectrum within ``neighbourhood`` bins, its main lobe (2 bins
+    either side) left out."""
+    from scipy import signal
+
+    pad = neighbourhood + 4
+    mirrored = np.concatenate((p[pad:0:-1], p, p[-2 : -pad - 2 : -1]))
+    lines, contrasts = [], []
+    for q in signal.find_peaks(mirrored)[0]:
+        k = q - pad
+        if 0 <= k < p.size:
+            around = np.concatenate(
+                (mirrored[q - neighbourhood : q - 3], mirrored[q + 4 : q + neighbourhood + 1])
+            )
+            background = np.median(around)
+            ratio = p[k] / background if background > 0 else np.inf
+            if ratio >= contrast:
+                lines.append(k)
+                contrasts.append(ratio)
+    return lines, contrasts
+
+
+@pytest.mark.parametrize("n", [6, 40, 3000, 20000])
+@pytest.mark.parametrize("neighbourhood", [3, 25])
+def test_lines_are_the_peaks_whose_neighbourhood_median_they_exceed(n, neighbourhood):
+    # all peaks' neighbourhood medians are taken at once (spectrum._backgrounds): the
+    # lines and contrasts are the one-peak-at-a-time definition's, also for spectra with
+    # planted lines, zeros and ties, and for one shorter than its mirrored padding
+    import warnings
+
+    from chaosmeas.analysis.spectrum import _lines
+
+    rng = np.random.default_rng(n + neighbourhood)
+    for kind in range(3):
+        p = rng.exponential(1.0, n)
+        p[rng.integers(0, n, 4)] *= 300.0
+        if kind == 1:
+            p[rng.random(n) < 0.3] = 0.0
+        if kind == 2:
+            p = np.round(p * 2.0) / 2.0
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # an empty neighbourhood's median
+            lines, contrasts, in_line = _lines(p, 10.0, neighbourhood)
+            expected, expected_contrasts = _lines_by_peak(p, 10.0, neighbourhood)
+        assert lines == expected
+        np.testing.assert_array_equal(contrasts, expected_contrasts)
+        assert all(in_line[k] for k in lines)
+        if n >= 3000 and kind == 0:
+            assert len(lines) >= 3  # the planted lines are found

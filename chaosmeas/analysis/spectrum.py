@@ -110,6 +110,9 @@ def power_spectrum(
 # segments, ~3000 segments, would take ~3 GB)
 SEGMENTS_PER_BLOCK = 64
 
+# spectral peaks whose neighbourhood medians are taken in one array operation
+PEAKS_PER_BLOCK = 4096
+
 
 def welch_in_blocks(x: np.ndarray, fs: float, nperseg: int) -> tuple[np.ndarray, np.ndarray]:
     """Welch's average (Hann windows, 50 % overlap, constant detrend, density) over the
@@ -124,6 +127,28 @@ def welch_in_blocks(x: np.ndarray, fs: float, nperseg: int) -> tuple[np.ndarray,
         freqs, p = signal.welch(block, fs=fs, window="hann", nperseg=nperseg, detrend="constant")
         total = p * count if total is None else total + p * count
     return freqs, total / n_segments
+
+
+def _backgrounds(mirrored, peaks, neighbourhood: int, half_lobe: int, padded: bool):
+    """The median of each peak's 2 * ``neighbourhood`` + 1 bins, its own main lobe left
+    out. With both ends mirrored in full (``padded``) every window lies inside and all
+    peaks are done at once, a block at a time (a Python loop over the peaks of a long
+    record's spectrum took 0.37 s of a 10^7-sample analysis); a spectrum shorter than
+    its padding keeps the clipped windows of the loop."""
+    lo, hi = neighbourhood - half_lobe - 1, neighbourhood + half_lobe + 2
+    background = np.empty(peaks.size)
+    if not padded:
+        for i, q in enumerate(peaks):
+            below = mirrored[q - neighbourhood : q - half_lobe - 1]
+            above = mirrored[q + half_lobe + 2 : q + neighbourhood + 1]
+            background[i] = np.median(np.concatenate((below, above)))
+        return background
+    windows = np.lib.stride_tricks.sliding_window_view(mirrored, 2 * neighbourhood + 1)
+    keep = np.r_[0:lo, hi : 2 * neighbourhood + 1]
+    for first in range(0, peaks.size, PEAKS_PER_BLOCK):
+        rows = windows[peaks[first : first + PEAKS_PER_BLOCK] - neighbourhood]
+        background[first : first + PEAKS_PER_BLOCK] = np.median(rows[:, keep], axis=1)
+    return background
 
 
 def _lines(p: np.ndarray, contrast: float, neighbourhood: int):
@@ -141,19 +166,16 @@ def _lines(p: np.ndarray, contrast: float, neighbourhood: int):
     n = p.size
     mirrored = np.concatenate((p[pad:0:-1], p, p[-2 : -pad - 2 : -1]))
     peaks, _ = signal.find_peaks(mirrored)
+    ks = peaks - pad
+    inside = (ks >= 0) & (ks < n)
+    peaks, ks = peaks[inside], ks[inside]
+    background = _backgrounds(mirrored, peaks, neighbourhood, half_lobe, n > pad + 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = np.where(background > 0, p[ks] / background, np.inf)
     in_line = np.zeros(n, dtype=bool)
-    lines, contrasts = [], []
-    for q in peaks:
-        k = q - pad
-        if not 0 <= k < n:
-            continue
-        below = mirrored[q - neighbourhood : q - half_lobe - 1]
-        above = mirrored[q + half_lobe + 2 : q + neighbourhood + 1]
-        around = np.concatenate((below, above))
-        background = float(np.median(around))
-        ratio = float(p[k] / background) if background > 0 else np.inf
-        if ratio >= contrast:
-            lines.append(k)
-            contrasts.append(ratio)
-            in_line[max(0, k - half_lobe) : k + half_lobe + 1] = True
+    found = ratios >= contrast
+    lines = [int(k) for k in ks[found]]
+    contrasts = [float(r) for r in ratios[found]]
+    for k in lines:
+        in_line[max(0, k - half_lobe) : k + half_lobe + 1] = True
     return lines, contrasts, in_line
