@@ -63,6 +63,18 @@ def test_lyapunov_of_a_period_2_orbit_uses_whole_orbits():
     assert np.ptp(spectrum.block_estimates) < 1e-3 * abs(spectrum.lambda1)
 
 
+def _same_warm_up(model, scene, transient):
+    """The warm-up on the engine and on the tangent driver (state_run), asserted the same
+    bit for bit; returns its (t, y)."""
+    warm = [
+        protocols.warm_up(model, scene.y0, transient, section=scene.section, simulator=run)
+        for run in (engine.simulate, state_run)
+    ]
+    assert warm[0][0] == warm[1][0]
+    np.testing.assert_array_equal(warm[0][1], warm[1][1])
+    return warm[0]
+
+
 @pytest.mark.parametrize(("eta", "period"), [(0.8, 1), (1.7, 2), (2.1, 8), (1.2, None)])
 def test_the_probe_on_the_tangent_driver_is_the_engines(eta, period):
     """lyapunov_after warms up and probes the section on the tangent driver (state_run):
@@ -70,13 +82,7 @@ def test_the_probe_on_the_tangent_driver_is_the_engines(eta, period):
     and none found here)."""
     scene = load_scene("model_a").with_overrides({"excitation.eta": eta})
     model = scene.build_model()
-    warm = [
-        protocols.warm_up(model, scene.y0, 300, section=scene.section, simulator=simulator)
-        for simulator in (engine.simulate, state_run)
-    ]
-    assert warm[0][0] == warm[1][0]
-    np.testing.assert_array_equal(warm[0][1], warm[1][1])
-    t, y = warm[0]
+    t, y = _same_warm_up(model, scene, 300)
     probes = [
         protocols.section_period(
             model, y, 0.0, 48, max_period=16, section=scene.section, t0=t, simulator=simulator
@@ -92,12 +98,7 @@ def test_the_probe_on_the_tangent_driver_is_the_engines(eta, period):
 def test_the_autonomous_warm_up_on_the_tangent_driver_is_the_engines():
     scene = load_scene("model_b")
     model = scene.build_model()
-    warm = [
-        protocols.warm_up(model, scene.y0, 40, section=scene.section, simulator=simulator)
-        for simulator in (engine.simulate, state_run)
-    ]
-    assert warm[0][0] == warm[1][0]
-    np.testing.assert_array_equal(warm[0][1], warm[1][1])
+    _same_warm_up(model, scene, 40)
 
 
 @pytest.mark.parametrize("method", ["DP54", "DOP853"])

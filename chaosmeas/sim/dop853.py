@@ -525,32 +525,19 @@ def forcing_phase(eta, t):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def attempt_step(
-    g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
-    first_stage, rtol, atol,
-):  # fmt: skip
-    """One DOP853 step of size h from (t, y) in the assembled phase (arguments as in
-    :func:`chaosmeas.sim.integrator.attempt_step`; ks has DOP_STAGES_DENSE rows).
-
-    Stages ``first_stage``..11 are evaluated (stage 0 is carried over when FSAL applies),
-    y_new = y + h sum_s b_s k_s. Returns the scaled error norm of DOP853 (module docstring).
-    """
-    cos_a, sin_a = forcing_phase(eta, t)
-    return attempt_step_at(
-        g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage,
-        y_new, first_stage, rtol, atol, cos_a, sin_a,
-    )  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def attempt_step_at(
     g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
     first_stage, rtol, atol, cos_a, sin_a,
 ):  # fmt: skip
-    """:func:`attempt_step` with (cos_a, sin_a) = :func:`forcing_phase` (eta, t) given: the
-    engine takes the pair once per step start for the attempts from it and the dense output
-    (:func:`fill_dense_at`), instead of a cosine and sine in each (a rejected attempt
-    restarts from the same t)."""
+    """One DOP853 step of size h from (t, y) in the assembled phase (arguments as in
+    :func:`chaosmeas.sim.integrator.attempt_step`; ks has DOP_STAGES_DENSE rows), with
+    (cos_a, sin_a) = :func:`forcing_phase` (eta, t): the drivers take the pair once per step
+    start for the attempts from it and the dense output (:func:`fill_dense_at`), instead of
+    a cosine and sine in each (a rejected attempt restarts from the same t).
+
+    Stages ``first_stage``..11 are evaluated (stage 0 is carried over when FSAL applies),
+    y_new = y + h sum_s b_s k_s. Returns the scaled error norm of DOP853 (module docstring).
+    """
     m = y.size
     for st in range(first_stage, DOP_STAGES):
         _stage(g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
@@ -604,27 +591,14 @@ def next_step_size(err, h, rejected, err_acc=1.0, h_acc=0.0):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def fill_dense(
-    g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
-    rc,
-):  # fmt: skip
-    """Dense-output rows rc (CONTD8, module docstring) of the accepted step from y to
-    y_new: evaluates the last stage f(t + h, y_new) into ks[DOP_FSAL] (the next step's
-    first) and the three extra stages 13..15."""
-    cos_a, sin_a = forcing_phase(eta, t)
-    fill_dense_at(
-        g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage,
-        y_new, rc, cos_a, sin_a,
-    )  # fmt: skip
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def fill_dense_at(
     g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks, y_stage, y_new,
     rc, cos_a, sin_a,
 ):  # fmt: skip
-    """:func:`fill_dense` with (cos_a, sin_a) = :func:`forcing_phase` (eta, t) given (see
-    :func:`attempt_step_at`)."""
+    """Dense-output rows rc (CONTD8, module docstring) of the accepted step from y to
+    y_new, (cos_a, sin_a) as for :func:`attempt_step_at`: evaluates the last stage
+    f(t + h, y_new) into ks[DOP_FSAL] (the next step's first) and the three extra stages
+    13..15."""
     cos_t = shifted_cos(cos_a, sin_a, eta * t, eta * h) if eta != 0.0 else 0.0
     phase_field(
         g, fp, fcode, v0, vs, lin, drive, const, slip_dir, modes, cos_t, y_new, ks, DOP_FSAL

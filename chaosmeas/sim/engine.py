@@ -662,7 +662,8 @@ def new_recorder(
     return rec, m_start
 
 
-def _event_buffer(n_state: int, log_events: bool) -> EventBuffer:
+def event_buffer(n_state: int, log_events: bool) -> EventBuffer:
+    """The event log's buffer (empty and disabled without ``log_events``)."""
     n_ev = 1024 if log_events else 0
     return EventBuffer(
         enabled=np.int64(1 if log_events else 0),
@@ -674,7 +675,7 @@ def _event_buffer(n_state: int, log_events: bool) -> EventBuffer:
     )
 
 
-def _trajectory(
+def finished_trajectory(
     model: StickSlipModel,
     run: RunState,
     rec: Recorder,
@@ -683,7 +684,8 @@ def _trajectory(
     transient: float,
     status: Status,
 ) -> Trajectory:
-    """The :class:`Trajectory` of a finished run (buffers cut to what was recorded)."""
+    """The :class:`Trajectory` of a finished run (buffers cut to what was recorded): of
+    :func:`simulate` and of the tangent driver's state runs."""
     counters = run.counters
     n_s = counters[C_SAMPLES]
     n_sec_found = counters[C_SECTIONS]
@@ -729,6 +731,26 @@ def model_tolerances(model: StickSlipModel, options: IntegratorOptions) -> Toler
     return kernel_tolerances(options, h_max, slowest_period(model))
 
 
+def checked_start(
+    model: StickSlipModel, y0, t0: float, t_end: float, transient: float = 0.0
+) -> tuple[np.ndarray, float, float]:
+    """(y, t0, t_end) of a run, checked: the initial state as a fresh float array of
+    ``model.n_state`` finite numbers, t_end not before t0, a transient >= 0 (the checks of
+    :func:`simulate` and of the tangent driver's runs)."""
+    y = np.array(y0, dtype=np.float64).ravel()
+    if y.size != model.n_state or not np.all(np.isfinite(y)):
+        raise InputError(
+            f"initial state must be {model.n_state} finite numbers {model.state_names}, got {y0!r}"
+        )
+    t0 = float(t0)
+    t_end = float(t_end)
+    if not (t_end >= t0):
+        raise InputError(f"t_end = {t_end} must not be before t0 = {t0}")
+    if transient < 0:
+        raise InputError(f"transient {transient!r} must be >= 0")
+    return y, t0, t_end
+
+
 def simulate(
     model: StickSlipModel,
     y0,
@@ -755,24 +777,14 @@ def simulate(
     compiled segments.
     """
     options = options or IntegratorOptions()
-    y = np.array(y0, dtype=np.float64).ravel()
-    if y.size != model.n_state or not np.all(np.isfinite(y)):
-        raise InputError(
-            f"initial state must be {model.n_state} finite numbers {model.state_names}, got {y0!r}"
-        )
-    t0 = float(t0)
-    t_end = float(t_end)
-    if not (t_end >= t0):
-        raise InputError(f"t_end = {t_end} must not be before t0 = {t0}")
+    y, t0, t_end = checked_start(model, y0, t0, t_end, transient)
     if sample_rate is not None and not (sample_rate > 0 and math.isfinite(sample_rate)):
         raise InputError(f"sample rate {sample_rate!r} must be a positive number")
-    if transient < 0:
-        raise InputError(f"transient {transient!r} must be >= 0")
     k = model.n_contacts
     rec, m_start = new_recorder(
         model, t0, t_end, sample_rate, section_phase, transient, event_section_contact
     )
-    log = _event_buffer(model.n_state, log_events)
+    log = event_buffer(model.n_state, log_events)
     mdl: KernelModel = kernel_model(model)
     tol = model_tolerances(model, options)
     counters = np.zeros(N_COUNTERS, dtype=np.int64)
@@ -818,7 +830,7 @@ def simulate(
     if progress is not None:
         progress(float(run.clock[CLOCK_T]))
     status = Status.REACHED_END if code == DONE else Status.SECTION_TARGET
-    return _trajectory(model, run, rec, log, initial_modes, transient, status)
+    return finished_trajectory(model, run, rec, log, initial_modes, transient, status)
 
 
 # numba's cache stamp covers the defining file only; the kernels compile in these modules.
@@ -847,8 +859,11 @@ __all__ = [
     "IntegratorOptions",
     "Status",
     "Trajectory",
+    "checked_start",
     "contact_reactions",
     "contact_slip_velocity",
+    "event_buffer",
+    "finished_trajectory",
     "kernel_model",
     "new_recorder",
     "partial_stick",

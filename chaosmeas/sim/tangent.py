@@ -83,6 +83,7 @@ from chaosmeas.sim.dynamics import (
 )
 from chaosmeas.sim.engine import (
     BUFFER_FULL,
+    CLOCK_T,
     DONE,
     ERR_BREAKAWAY,
     ERR_CHATTER,
@@ -93,8 +94,12 @@ from chaosmeas.sim.engine import (
     ERR_UNDERFLOW,
     SECTION_TARGET,
     IntegratorOptions,
+    RunState,
     Status,
     Trajectory,
+    checked_start,
+    event_buffer,
+    finished_trajectory,
     model_tolerances,
     new_recorder,
     partial_stick,
@@ -128,12 +133,13 @@ from chaosmeas.sim.models import friction
 from chaosmeas.sim.models.friction import dmu_slip
 from chaosmeas.sim.models.paper import StickSlipModel
 from chaosmeas.sim.observe import (
+    C_EVENTS,
+    C_REJECTED,
     C_SECTIONS,
+    C_STEPS,
     N_COUNTERS,
     SECTION_EVENT,
     SECTION_NONE,
-    SECTION_STROBOSCOPIC,
-    EventLog,
     Recorder,
     next_record_time,
     record_until,
@@ -302,7 +308,7 @@ def tangent_dense_dp54(h, qt, kc, kq, q_new, rq):
 def tangent_dense_dop853(g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, qt, kc, kq,
                          q_new, rq, q_stage, y_s, jac):  # fmt: skip
     """rq[c] <- the CONTD8 rows of column c over an accepted DOP853 step, after the
-    state's (:func:`chaosmeas.sim.dop853.fill_dense`: its last and extra stages are in
+    state's (:func:`chaosmeas.sim.dop853.fill_dense_at`: its last and extra stages are in
     ks); the columns' last stage (row b: at y_new, Q_new) and three extra ones here."""
     tangent_stages(g, fp, fcode, v0, vs, lin, slip_dir, modes, h, y, ks, DOP_A, DOP_FSAL,
                    DOP_STAGES_DENSE, qt, kc, kq, q_stage, y_s, jac)  # fmt: skip
@@ -530,6 +536,8 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
     for i in range(m):
         sums[i] = 0.0
     h_clock = 1e-3
+    # DOP853: cos and sin of eta t at the step's start (t_phase: the t they belong to)
+    cos_a, sin_a, t_phase = 1.0, 0.0, math.nan
     facold = 1e-4
     h_acc = 0.0  # the last accepted step (DOP853's predictive control; 0 after a switch)
     window = t0
@@ -648,9 +656,12 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                     y_stage, y_new, first_stage, rtol, atol,
                 )  # fmt: skip
             else:
-                err = dop853.attempt_step(
+                if t != t_phase:  # the forcing's phase once per step start, as the engine
+                    cos_a, sin_a = dop853.forcing_phase(eta, t)
+                    t_phase = t
+                err = dop853.attempt_step_at(
                     g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y, ks,
-                    y_stage, y_new, first_stage, rtol, atol,
+                    y_stage, y_new, first_stage, rtol, atol, cos_a, sin_a,
                 )  # fmt: skip
             need_k1 = False
             n_steps += 1
@@ -700,9 +711,9 @@ def integrate_tangent(mdl, tol, y, modes, t0, t_end, s_t, autonomous, tangent_er
                     g, w_belt, rc, modes, armed, armed_next, touch_tol, event_tol / h
                 )
             else:
-                dop853.fill_dense(
+                dop853.fill_dense_at(
                     g, fp, fcode, v0, vs, eta, lin, drive, const, slip_dir, modes, t, h, y,
-                    ks, y_stage, y_new, rc,
+                    ks, y_stage, y_new, rc, cos_a, sin_a,
                 )  # fmt: skip
                 if directions:
                     tangent_dense_dop853(
@@ -871,7 +882,8 @@ def tangent_run(
     read. ``tangent_error``: the tangent columns enter the step-size control too (else the
     state alone decides the steps, and the trajectory is exactly the engine's).
     ``options.method`` picks the Runge-Kutta method of state and tangent alike."""
-    y, t0, t_end, options = _start(model, y0, t0, t_end, options)
+    y, t0, t_end = checked_start(model, y0, t0, t_end)
+    options = options or IntegratorOptions()
     s_t = np.ascontiguousarray(sample_times, dtype=np.float64)
     if s_t.size and (s_t[0] <= t0 or s_t[-1] > t_end or np.any(np.diff(s_t) <= 0)):
         raise InputError("sample times must increase within (t0, t_end]")
@@ -928,11 +940,8 @@ def state_run(
     """
     if log_events:
         raise InputError("state_run keeps no event log: use simulate for one")
-    y, t0, t_end, options = _start(model, y0, t0, t_end, options)
-    if not (t_end >= t0):
-        raise InputError(f"t_end = {t_end} must not be before t0 = {t0}")
-    if transient < 0:
-        raise InputError(f"transient {transient!r} must be >= 0")
+    y, t0, t_end = checked_start(model, y0, t0, t_end, transient)
+    options = options or IntegratorOptions()
     rec, m_start = new_recorder(model, t0, t_end, None, section_phase, transient,
                                 event_section_contact)  # fmt: skip
     if rec.section_kind == SECTION_EVENT:
@@ -953,44 +962,15 @@ def state_run(
             transient=transient, event_section_contact=event_section_contact,
             section_target=section_target, log_events=False,
         )  # fmt: skip
-    n_found = int(watch.counters[C_SECTIONS])
-    first = int(transient) if rec.section_kind == SECTION_EVENT else 0
-    kind = {SECTION_NONE: "none", SECTION_STROBOSCOPIC: "stroboscopic", SECTION_EVENT: "event"}
-    contact = int(rec.section_contact)
-    no_events = np.zeros(0)
-    return Trajectory(
-        t=np.zeros(0),
-        y=np.zeros((0, model.n_state)),
-        state_names=model.state_names,
-        section_t=rec.sections_t[first:n_found].copy(),
-        section_y=rec.sections_y[first:n_found].copy(),
-        section_kind=kind[int(rec.section_kind)],
-        section_contact=None if contact < 0 else contact,
-        events=EventLog(
-            t=no_events,
-            contact=no_events.astype(np.int64),
-            mode_from=no_events.astype(np.int64),
-            mode_to=no_events.astype(np.int64),
-            y=np.zeros((0, model.n_state)),
-        ),
-        initial_modes=initial_modes,
-        final_t=float(t_final),
-        final_y=y,
-        final_modes=modes,
-        n_steps=int(stats[0]),
-        n_rejected=int(stats[1]),
-        n_events=int(stats[2]),
-        status=Status.REACHED_END if code == DONE else Status.SECTION_TARGET,
-    )
-
-
-def _start(model: StickSlipModel, y0, t0: float, t_end: float, options):
-    """The checked initial state (a fresh array), times and options of a driver run."""
-    options = options or IntegratorOptions()
-    y = np.array(y0, dtype=np.float64).ravel()
-    if y.size != model.n_state or not np.all(np.isfinite(y)):
-        raise InputError(f"initial state must be {model.n_state} finite numbers")
-    return y, float(t0), float(t_end), options
+    # the engine's Trajectory of the run, its step counts in the counters it reads
+    counters = watch.counters
+    counters[C_STEPS], counters[C_REJECTED], counters[C_EVENTS] = stats
+    clock = np.zeros(5)
+    clock[CLOCK_T] = t_final
+    run = RunState(y=y, modes=modes, clock=clock, counters=counters, armed=np.zeros_like(modes))
+    status = Status.REACHED_END if code == DONE else Status.SECTION_TARGET
+    no_log = event_buffer(model.n_state, False)
+    return finished_trajectory(model, run, rec, no_log, initial_modes, transient, status)
 
 
 def _no_section(model: StickSlipModel) -> Recorder:
