@@ -752,20 +752,21 @@ def _fixed_mass(data, rules, out):
                     f = n1 * inv
                     f_mean[0, b] += f
                     f_square[0, b] += f * f
+            if partners <= 0:
+                continue  # no partner outside the window: the walk wrote nothing
             # the walk's counts, summed over the radii and cleared for the next reference
             # point; a pair closer than the block's top radius in m is so in m - 1 too, so
             # the first m without one ends the rows it wrote
-            inv = 1.0 / partners if partners > 0 else 0.0
+            inv = 1.0 / partners
             for m in range(1, max_m):
                 acc = 0
                 for b in range(rb):
                     acc += local[m, b]
                     local[m, b] = 0
-                    if partners > 0:
-                        f_found[m, b] += acc
-                        f = acc * inv
-                        f_mean[m, b] += f
-                        f_square[m, b] += f * f
+                    f_found[m, b] += acc
+                    f = acc * inv
+                    f_mean[m, b] += f
+                    f_square[m, b] += f * f
                 if acc == 0:
                     break
         for b in range(rb):

@@ -129,15 +129,17 @@ def welch_in_blocks(x: np.ndarray, fs: float, nperseg: int) -> tuple[np.ndarray,
     return freqs, total / n_segments
 
 
-def _backgrounds(mirrored, peaks, neighbourhood: int, half_lobe: int, padded: bool):
+def _backgrounds(mirrored, peaks, neighbourhood: int, half_lobe: int):
     """The median of each peak's 2 * ``neighbourhood`` + 1 bins, its own main lobe left
-    out. With both ends mirrored in full (``padded``) every window lies inside and all
-    peaks are done at once, a block at a time (a Python loop over the peaks of a long
-    record's spectrum took 0.37 s of a 10^7-sample analysis); a spectrum shorter than
-    its padding keeps the clipped windows of the loop."""
+    out. When every peak's window lies inside ``mirrored`` all peaks are done at once, a
+    block at a time (a Python loop over the peaks of a long record's spectrum took 0.37 s
+    of a 10^7-sample analysis); when a window reaches past an end (a spectrum shorter than
+    its mirrored padding) every peak keeps the loop's clipped (or wrapped) slices."""
     lo, hi = neighbourhood - half_lobe - 1, neighbourhood + half_lobe + 2
     background = np.empty(peaks.size)
-    if not padded:
+    if peaks.size == 0:
+        return background
+    if peaks[0] < neighbourhood or peaks[-1] + neighbourhood >= mirrored.size:
         for i, q in enumerate(peaks):
             below = mirrored[q - neighbourhood : q - half_lobe - 1]
             above = mirrored[q + half_lobe + 2 : q + neighbourhood + 1]
@@ -169,7 +171,7 @@ def _lines(p: np.ndarray, contrast: float, neighbourhood: int):
     ks = peaks - pad
     inside = (ks >= 0) & (ks < n)
     peaks, ks = peaks[inside], ks[inside]
-    background = _backgrounds(mirrored, peaks, neighbourhood, half_lobe, n > pad + 1)
+    background = _backgrounds(mirrored, peaks, neighbourhood, half_lobe)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratios = np.where(background > 0, p[ks] / background, np.inf)
     in_line = np.zeros(n, dtype=bool)
