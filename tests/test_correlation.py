@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from oracles import brute_force_counts
 
+from chaosmeas.analysis import correlation
 from chaosmeas.analysis.correlation import (
     PROBE_PARTNERS,
     _morton_keys,
@@ -276,6 +277,30 @@ def test_fixed_mass_probe_on_a_partner_subset_of_a_long_record_stays_unbiased():
         # at this small budget the stated errors run ~1.1-1.3x small at the largest radii
         # with the probe over every vector as well (8 seeds: rms z 0.9-1.3, 0.8-1.1 now)
         _assert_errors_hold(fm, exact, beyond_3=0.1, rms=1.5)
+
+
+@pytest.mark.parametrize("norm", ["max", "euclidean"])
+@pytest.mark.parametrize("levels", [None, 40])
+def test_fixed_mass_dense_walk_counts_what_the_pair_walk_counts(norm, levels, monkeypatch):
+    # the blocks with large neighbourhoods (those that take a partner subset) count their
+    # pairs box by box with vectorised comparisons (_dense_walk) and take the partners
+    # inside the Theiler window out afterwards; the same float operations as the pair walk,
+    # so the same counts, down to the ties of a quantised record at the radii
+    x = _henon(6000, seed=9)
+    if levels is not None:
+        x = np.round(x * levels) / levels
+    radii = np.concatenate([np.geomspace(0.004, 0.05, 12), np.arange(2, 40) / levels
+                            if levels else np.geomspace(0.06, 1.5, 20)])  # fmt: skip
+    options = dict(
+        radii=np.unique(radii), theiler=7, norm=norm, target_pairs=400, min_references=40,
+        max_visits=4000, seed=3, block=(4, 4, 8),
+    )  # fmt: skip
+    dense = fixed_mass_correlation_sum(x, range(1, 7), 2, **options)
+    monkeypatch.setattr(correlation, "_DENSE_WALK", False)
+    pairwise_walk = fixed_mass_correlation_sum(x, range(1, 7), 2, **options)
+    assert np.any(dense.partners < dense.n_vectors)  # the dense walk ran
+    for name in ("counts", "pairs", "c_errors", "references", "partners"):
+        assert np.array_equal(getattr(dense, name), getattr(pairwise_walk, name)), name
 
 
 def test_fixed_mass_reaches_the_target_with_few_references_at_large_radii():

@@ -142,6 +142,13 @@ STRATIFIED_REFERENCES = 1 << 16
 # (docs/accuracy_vs_time.md)
 DEFAULT_BLOCKS = (8, 8, 8, 8, 16)
 
+# a block whose reference points' neighbourhoods are large (the blocks that take a partner
+# subset) counts its m >= 2 pairs box by box (:func:`_dense_walk`) when its partners' delay
+# vectors fit in this many floats (64 MB). False: pair by pair everywhere (the tests'
+# check that both give the same counts)
+DENSE_FLOATS = 1 << 23
+_DENSE_WALK = True
+
 # m = 1 counts: scan the sorted run of values closer than a block's largest radius when it
 # holds at most this many values per radius of the block (else binary searches)
 SCAN_PER_RADIUS = 32
@@ -495,8 +502,8 @@ def _first_coordinate_counts(x, index, n_vectors, i, theiler, block, bins, hist,
 
 
 @njit(cache=True, inline="always")
-def _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local):
-    """local[k, b] += 1 for the pair (i, j) of first-coordinate gaps g0, g1 (both < r_top),
+def _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local, weight):
+    """local[k, b] += weight for the pair (i, j) of first-coordinate gaps g0, g1 (both < r_top),
     with d_{k+1}(i, j) in bin b (b = #radii of the block <= d), for m = 2, 3, ... while
     d_m < r_top. ``bins`` = (radii, table, base, shift, e0): all radii, their
     :class:`_BinTable` and the block's first radius index; a distance is binned by the
@@ -509,24 +516,24 @@ def _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local):
         d = np.sqrt(acc)
         if d >= r_top:
             return
-        local[1, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
+        local[1, max(_bin(d, radii, table, base, shift) - e0, 0)] += weight
         for k in range(2, max_m):
             diff = x[i + k * delay] - x[j + k * delay]
             acc += diff * diff
             d = np.sqrt(acc)
             if d >= r_top:
                 break
-            local[k, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
+            local[k, max(_bin(d, radii, table, base, shift) - e0, 0)] += weight
     else:
         # every level is binned: looking the bin up only when the distance grows (a
         # data-dependent branch) was slower, 39.5 -> 50.4 ns a pair at large radii
         d = max(g0, g1)
-        local[1, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
+        local[1, max(_bin(d, radii, table, base, shift) - e0, 0)] += weight
         for k in range(2, max_m):
             d = max(d, abs(x[i + k * delay] - x[j + k * delay]))
             if d >= r_top:
                 break
-            local[k, max(_bin(d, radii, table, base, shift) - e0, 0)] += 1
+            local[k, max(_bin(d, radii, table, base, shift) - e0, 0)] += weight
 
 
 @njit(cache=True)
@@ -553,7 +560,7 @@ def _box_walk(x, delay, max_m, i, theiler, euclidean, bins, r_top, lo, eps, bs, 
                 g1 = abs(x[j + delay] - x1)
                 if g1 >= r_top or abs(j - i) <= theiler:
                     continue
-                _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local)
+                _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local, 1)
     return visited
 
 
@@ -586,7 +593,110 @@ def _scan_walk(x, delay, max_m, vectors, n_vectors, i, theiler, euclidean, bins,
         g1 = abs(x[j + delay] - x1)
         if g1 >= r_top or abs(j - i) <= theiler:
             continue
-        _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local)
+        _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local, 1)
+    return visited
+
+
+@njit(cache=True)
+def _box_embedding(x, delay, max_m, members, n):
+    """Y[k, s] = x[members[s] + k T] for the first ``n`` partners in box order: the delay
+    vectors of a box grid's partners as contiguous rows, for :func:`_dense_run`."""
+    Y = np.empty((max_m, max(n, 1)))
+    for k in range(max_m):
+        offset = k * delay
+        for s in range(n):
+            Y[k, s] = x[members[s] + offset]
+    return Y
+
+
+@njit(cache=True)
+def _dense_run(Y, a, b, y, max_m, euclidean, block, local, d, acc):
+    """local[k, q] += pairs (i, s), s in [a, b) of the box-ordered partners ``Y``, whose
+    d_{k+1} lies in bin q of the block, from counts #{s: d_{k+1} < r_q} per radius: every
+    partner's distances for a row at once, loops without data-dependent branches that the
+    compiler vectorises (the scalar walk, :func:`_count_pair`, bins pair by pair; at the
+    large radii, where most pairs reach the top dimension, that was its cost). The same
+    float operations as :func:`_count_pair`, so the same counts."""
+    n = b - a
+    rb = block.size
+    r_top = block[rb - 1]
+    y0 = y[0]
+    y1 = y[1]
+    if euclidean:
+        for s in range(n):
+            g0 = Y[0, a + s] - y0
+            g1 = Y[1, a + s] - y1
+            acc[s] = g0 * g0 + g1 * g1
+            d[s] = np.sqrt(acc[s])
+    else:
+        for s in range(n):
+            d[s] = max(abs(Y[0, a + s] - y0), abs(Y[1, a + s] - y1))
+    for k in range(1, max_m):
+        if k >= 2:
+            yk = y[k]
+            if euclidean:
+                for s in range(n):
+                    diff = Y[k, a + s] - yk
+                    acc[s] += diff * diff
+                    d[s] = np.sqrt(acc[s])
+            else:
+                for s in range(n):
+                    d[s] = max(d[s], abs(Y[k, a + s] - yk))
+        top = 0
+        for s in range(n):
+            top += d[s] < r_top
+        if top == 0:
+            return
+        below = 0
+        for q in range(rb - 1):
+            r = block[q]
+            c = 0
+            for s in range(n):
+                c += d[s] < r
+            local[k, q] += c - below
+            below = c
+        local[k, rb - 1] += top - below
+
+
+@njit(cache=True)
+def _dense_walk(x, Y, delay, max_m, i, theiler, euclidean, bins, block, lo, eps, bs, start,
+                rank, limit, n_vectors, local, y, d, acc):  # fmt: skip
+    """:func:`_box_walk` by :func:`_dense_run`: the 9 boxes around i as at most 3 runs of
+    consecutive boxes, each counted whole, then the partners inside i's Theiler window
+    (i itself among them) taken out again pair by pair. Returns the vectors visited."""
+    ib = bs - 1
+    for k in range(max_m):
+        y[k] = x[i + k * delay]
+    cx = int((y[0] - lo) / eps)
+    cy = int((y[1] - lo) / eps)
+    visited = 0
+    for ax in range(cx - 1, cx + 2):
+        row = (ax & ib) * bs
+        c0 = (cy - 1) & ib
+        if c0 + 2 <= ib:  # the three boxes (ax, cy - 1 .. cy + 1) are consecutive
+            a, b = start[row + c0], start[row + c0 + 3]
+            visited += b - a
+            if b > a:
+                _dense_run(Y, a, b, y, max_m, euclidean, block, local, d, acc)
+        else:
+            for ay in range(cy - 1, cy + 2):
+                c = row + (ay & ib)
+                a, b = start[c], start[c + 1]
+                visited += b - a
+                if b > a:
+                    _dense_run(Y, a, b, y, max_m, euclidean, block, local, d, acc)
+    r_top = block[block.size - 1]
+    for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
+        if limit < n_vectors and rank[j] >= limit:
+            continue  # not a partner
+        if ((int((x[j] - lo) / eps) & ib) - (cx - 1)) & ib > 2:
+            continue  # not in the boxes visited
+        if ((int((x[j + delay] - lo) / eps) & ib) - (cy - 1)) & ib > 2:
+            continue
+        g0 = abs(x[j] - y[0])
+        g1 = abs(x[j + delay] - y[1])
+        if g0 < r_top and g1 < r_top:
+            _count_pair(x, delay, max_m, i, j, g0, g1, euclidean, bins, r_top, local, -1)
     return visited
 
 
@@ -633,6 +743,7 @@ class _FixedMassRules(NamedTuple):
     bin_shift: int
     cut_lo: float
     cut_inv_width: float
+    dense: bool
 
 
 class _FixedMassSums(NamedTuple):
@@ -687,6 +798,11 @@ def _fixed_mass(data, rules, out):
         limit = probe
         probe_partners = np.sort(pool[:probe]) if probe < n_vectors else pool[:0]
         gridded = False
+        dense = False
+        Y = np.zeros((1, 1))
+        y_buf = np.empty(max_m)
+        d_buf = np.empty(1)
+        acc_buf = np.empty(1)
         start = np.zeros(2, dtype=np.int64)
         members = np.zeros(1, dtype=np.int32)
         first = np.zeros(1)
@@ -718,6 +834,14 @@ def _fixed_mass(data, rules, out):
                     partners_now = _in_subset(rank, limit)  # a large one: filter in order
                 start, members, first = _box_grid(x, delay, partners_now, n_vectors, lo, eps, bs)
                 gridded = True
+                # large neighbourhoods (the blocks that take a partner subset): most pairs
+                # visited reach the top dimension, counted box by box
+                n_members = start[start.size - 1]
+                dense = rules.dense and per_ref > ref_visits and n_members * max_m <= DENSE_FLOATS
+                if dense:
+                    Y = _box_embedding(x, delay, max_m, members, n_members)
+                    d_buf = np.empty(max(n_members, 1))
+                    acc_buf = np.empty(max(n_members, 1) if euclidean else 1)
             if a >= floor:
                 # above any scaling region (C_M already large at the block's smallest
                 # radius) the pilot's reference points suffice
@@ -743,7 +867,11 @@ def _fixed_mass(data, rules, out):
             # as REFERENCE_COST visits, so that the cap bounds the work at small radii too
             visits += REFERENCE_COST
             if max_m > 1:
-                if gridded:
+                if dense:
+                    visits += _dense_walk(x, Y, delay, max_m, i, theiler, euclidean, bins,
+                                          block, lo, eps, bs, start, rank, limit, n_vectors,
+                                          local, y_buf, d_buf, acc_buf)  # fmt: skip
+                elif gridded:
                     visits += _box_walk(x, delay, max_m, i, theiler, euclidean, bins,
                                         eps_top, lo, eps, bs, start, members, first,
                                         local)  # fmt: skip
@@ -1261,7 +1389,7 @@ def fixed_mass_correlation_sum(
         int(delay), max_m, int(n_vectors), int(theiler), euclidean, lo, bs, int(target_pairs),
         int(min_references), int(max_visits), int(WORK_LIMIT * max_visits), PILOT_REFERENCES,
         float(saturation), ref_visits, int(min(n_vectors, min_references)), table.base,
-        table.shift, cut_lo, cut_inv_width,
+        table.shift, cut_lo, cut_inv_width, bool(_DENSE_WALK),
     )  # fmt: skip
     sums = _FixedMassSums(
         found, mean, square, used, np.zeros((2, radii.size), dtype=np.int64),
