@@ -123,7 +123,7 @@ REFERENCE_COST = 100
 # reference points whose cost decides a fixed-mass block's partner subset
 PROBE_REFERENCES = 5
 # partners of those reference points (a random subset of the record when it is longer)
-PROBE_PARTNERS = 1 << 13
+PROBE_PARTNERS = 1 << 11
 # delay coordinates of the space-filling curve the reference points are stratified along
 ORDER_COORDINATES = 3
 # reference points stratified: more than any block uses (the rest follow at random)
@@ -1172,19 +1172,45 @@ def correlation_sum(
     )
 
 
+@njit(cache=True, inline="always")
+def _spread_bits(q, coordinates):
+    """q with its bit b moved to bit b * ``coordinates``: masks and shifts for 1, 2 or 3
+    coordinates (q below 2^(64 // coordinates)), a loop over the bits beyond."""
+    if coordinates == 1:
+        return q
+    if coordinates == 2:
+        q &= np.uint64(0xFFFFFFFF)
+        q = (q | (q << np.uint64(16))) & np.uint64(0x0000FFFF0000FFFF)
+        q = (q | (q << np.uint64(8))) & np.uint64(0x00FF00FF00FF00FF)
+        q = (q | (q << np.uint64(4))) & np.uint64(0x0F0F0F0F0F0F0F0F)
+        q = (q | (q << np.uint64(2))) & np.uint64(0x3333333333333333)
+        return (q | (q << np.uint64(1))) & np.uint64(0x5555555555555555)
+    if coordinates == 3:
+        q &= np.uint64(0x1FFFFF)
+        q = (q | (q << np.uint64(32))) & np.uint64(0x001F00000000FFFF)
+        q = (q | (q << np.uint64(16))) & np.uint64(0x001F0000FF0000FF)
+        q = (q | (q << np.uint64(8))) & np.uint64(0x100F00F00F00F00F)
+        q = (q | (q << np.uint64(4))) & np.uint64(0x10C30C30C30C30C3)
+        return (q | (q << np.uint64(2))) & np.uint64(0x1249249249249249)
+    out = np.uint64(0)
+    for b in range(64 // coordinates):
+        out |= ((q >> np.uint64(b)) & np.uint64(1)) << np.uint64(b * coordinates)
+    return out
+
+
 @njit(cache=True)
 def _morton_keys(x, head, delay, coordinates, levels, lo, scale):
     """Morton (Z-order) keys of the delay vectors ``head``: bit b of coordinate k's
-    ``levels``-bit grid index goes to bit k + b * coordinates of the key (one pass; the
-    numpy version, a vector operation per bit, was most of the order's 21 ms at 5e4)."""
+    ``levels``-bit grid index goes to bit k + b * coordinates of the key (one pass, the
+    bits spread by masks: the numpy version, a vector operation per bit, was most of the
+    order's 21 ms at 5e4, a loop over the bits 3 ms)."""
     key = np.zeros(head.size, dtype=np.uint64)
     for s in range(head.size):
         v = head[s]
         out = np.uint64(0)
         for k in range(coordinates):
             q = np.uint64((x[v + k * delay] - lo) * scale)
-            for b in range(levels):
-                out |= ((q >> np.uint64(b)) & np.uint64(1)) << np.uint64(k + b * coordinates)
+            out |= _spread_bits(q, coordinates) << np.uint64(k)
         key[s] = out
     return key
 
@@ -1242,11 +1268,15 @@ def reference_order(
     head = pool[: min(pool.size, STRATIFIED_REFERENCES)]
     # bits a coordinate: its share of the 64-bit key, and no more than a double resolves
     # (with one coordinate, 64 bits would cast the maximum 2^64 beyond uint64)
-    levels = min(64 // coordinates, 52)
+    # 48 bits of curve and below them 16 of the place in ``head`` (at most 2^16 vectors): one
+    # sort of distinct keys orders by the curve and ties by ``head``, as a stable argsort
+    # would, and is cheaper (Henon 5*10^4, one run: the whole order 8.0 -> 3.1 ms)
+    levels = 48 // coordinates
     lo, span = float(x.min()), float(np.ptp(x))
     scale = (2.0**levels - 1.0) / span if span > 0 else 0.0
     key = _morton_keys(x, head, int(delay), int(coordinates), int(levels), lo, scale)
-    by_key = head[np.argsort(key, kind="stable")]
+    tagged = np.sort((key << np.uint64(16)) | np.arange(head.size, dtype=np.uint64))
+    by_key = head[(tagged & np.uint64(0xFFFF)).astype(np.int64)]
     bits = max(1, int(np.ceil(np.log2(head.size))))
     shift = int(pool[-1]) % head.size  # a random start (pool is a random permutation)
     stratified = by_key[_van_der_corput_order(head.size, shift, bits)]
