@@ -282,10 +282,11 @@ def test_fixed_mass_probe_on_a_partner_subset_of_a_long_record_stays_unbiased():
 @pytest.mark.parametrize("norm", ["max", "euclidean"])
 @pytest.mark.parametrize("levels", [None, 40])
 def test_fixed_mass_dense_walk_counts_what_the_pair_walk_counts(norm, levels, monkeypatch):
-    # the blocks with large neighbourhoods (those that take a partner subset) count their
-    # pairs box by box with vectorised comparisons (_dense_walk) and take the partners
-    # inside the Theiler window out afterwards; the same float operations as the pair walk,
-    # so the same counts, down to the ties of a quantised record at the radii
+    # blocks with large neighbourhoods count their pairs box by box, dimension by dimension,
+    # with vectorised comparisons (_dense_walk), and take the partners inside the Theiler
+    # window out afterwards; the same float operations as the pair walk, so the same counts,
+    # down to the ties of a quantised record at the radii: every block dense, none, or the
+    # default's choice, with and without partner subsets
     x = _henon(6000, seed=9)
     if levels is not None:
         x = np.round(x * levels) / levels
@@ -295,12 +296,16 @@ def test_fixed_mass_dense_walk_counts_what_the_pair_walk_counts(norm, levels, mo
         radii=np.unique(radii), theiler=7, norm=norm, target_pairs=400, min_references=40,
         max_visits=4000, seed=3, block=(4, 4, 8),
     )  # fmt: skip
-    dense = fixed_mass_correlation_sum(x, range(1, 7), 2, **options)
-    monkeypatch.setattr(correlation, "_DENSE_WALK", False)
-    pairwise_walk = fixed_mass_correlation_sum(x, range(1, 7), 2, **options)
-    assert np.any(dense.partners < dense.n_vectors)  # the dense walk ran
-    for name in ("counts", "pairs", "c_errors", "references", "partners"):
-        assert np.array_equal(getattr(dense, name), getattr(pairwise_walk, name)), name
+    sums = {}
+    for threshold in (0.0, np.inf, correlation.DENSE_VISITS):
+        monkeypatch.setattr(correlation, "DENSE_VISITS", threshold)
+        sums[threshold] = fixed_mass_correlation_sum(x, range(1, 7), 2, **options)
+    dense = sums[0.0]
+    assert np.any(dense.partners < dense.n_vectors)  # subsets at the large radii
+    assert np.any(dense.partners == dense.n_vectors)  # and whole-record blocks
+    for other in sums.values():
+        for name in ("counts", "pairs", "c_errors", "references", "partners"):
+            assert np.array_equal(getattr(dense, name), getattr(other, name)), name
 
 
 def test_fixed_mass_reaches_the_target_with_few_references_at_large_radii():

@@ -142,12 +142,15 @@ STRATIFIED_REFERENCES = 1 << 16
 # (docs/accuracy_vs_time.md)
 DEFAULT_BLOCKS = (8, 8, 8, 8, 16)
 
-# a block whose reference points' neighbourhoods are large (the blocks that take a partner
-# subset) counts its m >= 2 pairs box by box (:func:`_dense_walk`) when its partners' delay
-# vectors fit in this many floats (64 MB). False: pair by pair everywhere (the tests'
-# check that both give the same counts)
+# a block whose probe's reference points visited at least DENSE_VISITS vectors each (scaled
+# to the record) counts its m >= 2 pairs box by box (:func:`_dense_walk`) when its partners'
+# delay vectors fit in DENSE_FLOATS floats (64 MB); the others pair by pair (a short run
+# does not repay the dense walk's fixed work: Henon 5*10^4, single thread, per block of
+# radii, one run: at 8-77 visits a reference point 7-19 ms pair by pair, 16-20 ms dense; at
+# 434 24 -> 17 ms; with partner subsets, ~900, 15-20 -> 8-16 ms). Read at each call: 0
+# counts every block densely, inf none (the tests' check that both give the same counts)
+DENSE_VISITS = 200.0
 DENSE_FLOATS = 1 << 23
-_DENSE_WALK = True
 
 # m = 1 counts: scan the sorted run of values closer than a block's largest radius when it
 # holds at most this many values per radius of the block (else binary searches)
@@ -609,58 +612,81 @@ def _box_embedding(x, delay, max_m, members, n):
     return Y
 
 
-@njit(cache=True)
-def _dense_run(Y, a, b, y, max_m, euclidean, block, local, d, acc):
-    """local[k, q] += pairs (i, s), s in [a, b) of the box-ordered partners ``Y``, whose
-    d_{k+1} lies in bin q of the block, from counts #{s: d_{k+1} < r_q} per radius: every
-    partner's distances for a row at once, loops without data-dependent branches that the
-    compiler vectorises (the scalar walk, :func:`_count_pair`, bins pair by pair; at the
-    large radii, where most pairs reach the top dimension, that was its cost). The same
-    float operations as :func:`_count_pair`, so the same counts."""
-    n = b - a
+@njit(cache=True, inline="always")
+def _count_below(d, t, block, local, k):
+    """local[k, q] += #{u < t: r_{q-1} <= d[u] < r_q} for the block's radii r_q (every d < its
+    largest radius): one count per radius, loops the compiler vectorises."""
     rb = block.size
-    r_top = block[rb - 1]
+    below = 0
+    for q in range(rb - 1):
+        r = block[q]
+        c = 0
+        for u in range(t):
+            c += d[u] < r
+        local[k, q] += c - below
+        below = c
+    local[k, rb - 1] += t - below
+
+
+@njit(cache=True)
+def _dense_run(Y, a, b, y, max_m, euclidean, block, local, d, acc, idx):
+    """local[k, q] += pairs (i, s), s in [a, b) of the box-ordered partners ``Y``, whose
+    d_{k+1} lies in bin q of the block, dimension by dimension: the partners still closer
+    than the block's largest radius are kept in a list (appended to without a branch), their
+    next coordinate added and the list shortened, and each dimension's distances counted
+    radius by radius (:func:`_count_below`): no branch per pair on where it stops, as in
+    the pair walk (:func:`_count_pair`), whose cost at large neighbourhoods that was. The
+    same float operations as :func:`_count_pair`, so the same counts."""
+    r_top = block[block.size - 1]
     y0 = y[0]
     y1 = y[1]
+    t = 0
     if euclidean:
-        for s in range(n):
-            g0 = Y[0, a + s] - y0
-            g1 = Y[1, a + s] - y1
-            acc[s] = g0 * g0 + g1 * g1
-            d[s] = np.sqrt(acc[s])
+        for s in range(a, b):
+            g0 = Y[0, s] - y0
+            g1 = Y[1, s] - y1
+            sq = g0 * g0 + g1 * g1
+            dist = np.sqrt(sq)
+            idx[t] = s
+            acc[t] = sq
+            d[t] = dist
+            t += dist < r_top
     else:
-        for s in range(n):
-            d[s] = max(abs(Y[0, a + s] - y0), abs(Y[1, a + s] - y1))
+        for s in range(a, b):
+            dist = max(abs(Y[0, s] - y0), abs(Y[1, s] - y1))
+            idx[t] = s
+            d[t] = dist
+            t += dist < r_top
     for k in range(1, max_m):
         if k >= 2:
             yk = y[k]
+            kept = 0
             if euclidean:
-                for s in range(n):
-                    diff = Y[k, a + s] - yk
-                    acc[s] += diff * diff
-                    d[s] = np.sqrt(acc[s])
+                for u in range(t):
+                    s = idx[u]
+                    diff = Y[k, s] - yk
+                    sq = acc[u] + diff * diff
+                    dist = np.sqrt(sq)
+                    idx[kept] = s
+                    acc[kept] = sq
+                    d[kept] = dist
+                    kept += dist < r_top
             else:
-                for s in range(n):
-                    d[s] = max(d[s], abs(Y[k, a + s] - yk))
-        top = 0
-        for s in range(n):
-            top += d[s] < r_top
-        if top == 0:
+                for u in range(t):
+                    s = idx[u]
+                    dist = max(d[u], abs(Y[k, s] - yk))
+                    idx[kept] = s
+                    d[kept] = dist
+                    kept += dist < r_top
+            t = kept
+        if t == 0:
             return
-        below = 0
-        for q in range(rb - 1):
-            r = block[q]
-            c = 0
-            for s in range(n):
-                c += d[s] < r
-            local[k, q] += c - below
-            below = c
-        local[k, rb - 1] += top - below
+        _count_below(d, t, block, local, k)
 
 
 @njit(cache=True)
 def _dense_walk(x, Y, delay, max_m, i, theiler, euclidean, bins, block, lo, eps, bs, start,
-                rank, limit, n_vectors, local, y, d, acc):  # fmt: skip
+                rank, limit, n_vectors, local, y, d, acc, idx):  # fmt: skip
     """:func:`_box_walk` by :func:`_dense_run`: the 9 boxes around i as at most 3 runs of
     consecutive boxes, each counted whole, then the partners inside i's Theiler window
     (i itself among them) taken out again pair by pair. Returns the vectors visited."""
@@ -677,14 +703,14 @@ def _dense_walk(x, Y, delay, max_m, i, theiler, euclidean, bins, block, lo, eps,
             a, b = start[row + c0], start[row + c0 + 3]
             visited += b - a
             if b > a:
-                _dense_run(Y, a, b, y, max_m, euclidean, block, local, d, acc)
+                _dense_run(Y, a, b, y, max_m, euclidean, block, local, d, acc, idx)
         else:
             for ay in range(cy - 1, cy + 2):
                 c = row + (ay & ib)
                 a, b = start[c], start[c + 1]
                 visited += b - a
                 if b > a:
-                    _dense_run(Y, a, b, y, max_m, euclidean, block, local, d, acc)
+                    _dense_run(Y, a, b, y, max_m, euclidean, block, local, d, acc, idx)
     r_top = block[block.size - 1]
     for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
         if limit < n_vectors and rank[j] >= limit:
@@ -743,7 +769,7 @@ class _FixedMassRules(NamedTuple):
     bin_shift: int
     cut_lo: float
     cut_inv_width: float
-    dense: bool
+    dense_visits: float
 
 
 class _FixedMassSums(NamedTuple):
@@ -803,6 +829,7 @@ def _fixed_mass(data, rules, out):
         y_buf = np.empty(max_m)
         d_buf = np.empty(1)
         acc_buf = np.empty(1)
+        idx_buf = np.empty(1, dtype=np.int64)
         start = np.zeros(2, dtype=np.int64)
         members = np.zeros(1, dtype=np.int32)
         first = np.zeros(1)
@@ -834,14 +861,14 @@ def _fixed_mass(data, rules, out):
                     partners_now = _in_subset(rank, limit)  # a large one: filter in order
                 start, members, first = _box_grid(x, delay, partners_now, n_vectors, lo, eps, bs)
                 gridded = True
-                # large neighbourhoods (the blocks that take a partner subset): most pairs
-                # visited reach the top dimension, counted box by box
+                # large neighbourhoods: their pairs counted box by box, dimension by dimension
                 n_members = start[start.size - 1]
-                dense = rules.dense and per_ref > ref_visits and n_members * max_m <= DENSE_FLOATS
+                dense = per_ref >= rules.dense_visits and n_members * max_m <= DENSE_FLOATS
                 if dense:
                     Y = _box_embedding(x, delay, max_m, members, n_members)
                     d_buf = np.empty(max(n_members, 1))
                     acc_buf = np.empty(max(n_members, 1) if euclidean else 1)
+                    idx_buf = np.empty(max(n_members, 1), dtype=np.int64)
             if a >= floor:
                 # above any scaling region (C_M already large at the block's smallest
                 # radius) the pilot's reference points suffice
@@ -870,7 +897,7 @@ def _fixed_mass(data, rules, out):
                 if dense:
                     visits += _dense_walk(x, Y, delay, max_m, i, theiler, euclidean, bins,
                                           block, lo, eps, bs, start, rank, limit, n_vectors,
-                                          local, y_buf, d_buf, acc_buf)  # fmt: skip
+                                          local, y_buf, d_buf, acc_buf, idx_buf)  # fmt: skip
                 elif gridded:
                     visits += _box_walk(x, delay, max_m, i, theiler, euclidean, bins,
                                         eps_top, lo, eps, bs, start, members, first,
@@ -1419,7 +1446,7 @@ def fixed_mass_correlation_sum(
         int(delay), max_m, int(n_vectors), int(theiler), euclidean, lo, bs, int(target_pairs),
         int(min_references), int(max_visits), int(WORK_LIMIT * max_visits), PILOT_REFERENCES,
         float(saturation), ref_visits, int(min(n_vectors, min_references)), table.base,
-        table.shift, cut_lo, cut_inv_width, bool(_DENSE_WALK),
+        table.shift, cut_lo, cut_inv_width, float(DENSE_VISITS),
     )  # fmt: skip
     sums = _FixedMassSums(
         found, mean, square, used, np.zeros((2, radii.size), dtype=np.int64),
