@@ -122,7 +122,8 @@ REFERENCE_COST = 100
 
 # reference points whose cost decides a fixed-mass block's partner subset
 PROBE_REFERENCES = 5
-# partners of those reference points (a random subset of the record when it is longer)
+# partners of those reference points (a random subset of the record when it is longer; 8192
+# cost ~1.2 ms more a block at the large radii for the same D2 errors over 120 seeds)
 PROBE_PARTNERS = 1 << 11
 # delay coordinates of the space-filling curve the reference points are stratified along
 ORDER_COORDINATES = 3
@@ -139,7 +140,8 @@ STRATIFIED_REFERENCES = 1 << 16
 # error against all pairs 0.0031 / 0.0082 and 0.0063 / 0.017; these 214 / 233 ms, 0.0030 /
 # 0.0072 and 0.0060 / 0.017. Wider from the 17th radius on (8, 8, 16) loses Lorenz accuracy
 # (0.0080 / 0.026), 16 throughout the 1 % noise level of a Lorenz record
-# (docs/accuracy_vs_time.md)
+# (docs/accuracy_vs_time.md). With the dense walk and the cheaper probe, 120 seeds: 123 / 126
+# ms, 0.0032 / 0.0078 and 0.0080 / 0.038 (the 40 seeds had not seen Lorenz's tail)
 DEFAULT_BLOCKS = (8, 8, 8, 8, 16)
 
 # a block whose probe's reference points visited at least DENSE_VISITS vectors each (scaled
@@ -1363,7 +1365,9 @@ def fixed_mass_correlation_sum(
     enough to lose scaling regions of the labelled set). A block's partners are found by
     TISEAN's box-assisted search, a 2-D grid of boxes of side the block's largest radius
     on the first two delay coordinates
-    (x_i, x_{i+T}), so a reference point visits ~N C_2(r) vectors, not N C_1(r); the
+    (x_i, x_{i+T}), so a reference point visits ~N C_2(r) vectors, not N C_1(r) (where it
+    visits many, :data:`DENSE_VISITS`, its boxes are counted dimension by dimension in
+    vectorised loops instead of pair by pair: the same counts, :func:`_dense_walk`); the
     m = 1 counts come from the sorted series (a scan of the run closer than the block's
     largest radius, or binary searches when that run is long). At large radii that
     neighbourhood is most of the record, so a block whose first ``PROBE_REFERENCES``
