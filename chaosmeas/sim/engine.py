@@ -124,6 +124,7 @@ CLOCK_H = 1  # next step size
 CLOCK_FACOLD = 2  # previous error (PI control)
 CLOCK_WINDOW = 3  # start of the current unit window of the chattering guard
 CLOCK_HACC = 4  # last accepted step (DOP853's predictive control; 0 after a switch)
+N_CLOCK = 5  # slots
 
 
 class Status(IntEnum):

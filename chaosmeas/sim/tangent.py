@@ -92,6 +92,7 @@ from chaosmeas.sim.engine import (
     ERR_NONFINITE,
     ERR_STIFF,
     ERR_UNDERFLOW,
+    N_CLOCK,
     SECTION_TARGET,
     IntegratorOptions,
     RunState,
@@ -965,7 +966,7 @@ def state_run(
     # the engine's Trajectory of the run, its step counts in the counters it reads
     counters = watch.counters
     counters[C_STEPS], counters[C_REJECTED], counters[C_EVENTS] = stats
-    clock = np.zeros(5)
+    clock = np.zeros(N_CLOCK)
     clock[CLOCK_T] = t_final
     run = RunState(y=y, modes=modes, clock=clock, counters=counters, armed=np.zeros_like(modes))
     status = Status.REACHED_END if code == DONE else Status.SECTION_TARGET
