@@ -192,11 +192,16 @@ def _henon(n, seed=0):
 
 
 @pytest.mark.parametrize("norm", ["max", "euclidean"])
-def test_fixed_mass_with_every_reference_is_the_all_pairs_sum(norm):
+@pytest.mark.parametrize("levels", [None, 20])
+def test_fixed_mass_with_every_reference_is_the_all_pairs_sum(norm, levels):
     # a target no radius can reach uses every vector as a reference point: the ordered
-    # pairs are each unordered pair twice, so C equals the exact C to rounding
+    # pairs are each unordered pair twice, so C equals the exact C to rounding; a record
+    # on 20 levels per unit puts ties at the radii (the m = 1 counts' scans and searches)
     x = _henon(600, seed=2)
     radii = np.geomspace(0.01, 2.0, 17)
+    if levels is not None:
+        x = np.round(x * levels) / levels
+        radii = np.unique(np.concatenate([radii, np.arange(1, 30) / levels]))
     fm = fixed_mass_correlation_sum(
         x, range(1, 5), 2, radii=radii, theiler=3, norm=norm, target_pairs=10**9, block=5
     )

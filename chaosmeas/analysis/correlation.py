@@ -158,6 +158,9 @@ DENSE_FLOATS = 1 << 23
 # holds at most this many values per radius of the block (else binary searches)
 SCAN_PER_RADIUS = 32
 
+# chunks the m = 1 counts of a fixed-mass sum deal their reference points to
+FIRST_COORDINATE_CHUNKS = 16
+
 # distances below this many ulps of max|x| are round-off of repeated points, not geometry
 ROUND_OFF_DISTANCE = 1e3
 
@@ -912,7 +915,8 @@ def _fixed_mass(data, rules, out):
                 f_used[b] += 1
                 f_tested1[b] += partners1
                 f_tested[b] += partners
-            if partners1 > 0:
+            if partners1 > 0 and max_m == 1:
+                # (with m >= 2 the m = 1 counts follow the blocks: _first_coordinate_sums)
                 inv = 1.0 / partners1
                 _first_coordinate_counts(x, index, n_vectors, i, theiler, block, bins, hist1,
                                          counts1)  # fmt: skip
@@ -948,6 +952,115 @@ def _fixed_mass(data, rules, out):
                 found[m, e0 + b] = f_found[m, b]
                 mean[m, e0 + b] = f_mean[m, b]
                 square[m, e0 + b] = f_square[m, b]
+
+
+@njit(cache=True, parallel=True)
+def _first_coordinate_sums(data, rules, used, found, mean, square):
+    """The m = 1 counts of a fixed-mass sum with m >= 2, once its blocks have stopped
+    (``used``: their reference points): reference point refs[a] serves every block that
+    used more than a of them, and where those blocks' runs of the sorted first coordinate
+    are short, one scan of the longest (binned over all radii, as the pair walk bins)
+    gives the counts of all of them; the other blocks get two binary searches per radius.
+    Inside a block each reference point scanned its run at the block's largest radius: the
+    runs of the small-radius blocks, nested, were scanned once per block. The m = 1
+    counts do not steer the blocks' stops (the top dimension's do), so they can wait.
+    Writes found[0], mean[0], square[0]; the reference points are dealt to
+    FIRST_COORDINATE_CHUNKS chunks (a fixed number: the sums do not depend on the threads)."""
+    x, refs = data.x, data.refs
+    index = (data.sorted_first, data.cuts, rules.cut_lo, rules.cut_inv_width)
+    sorted_first, cuts = data.sorted_first, data.cuts
+    radii, lows, highs, table = data.radii, data.lows, data.highs, data.bin_table
+    base, shift = rules.bin_base, rules.bin_shift
+    n_vectors, theiler = rules.n_vectors, rules.theiler
+    n_radii = radii.size
+    n_blocks = lows.size
+    k_block = np.empty(n_blocks, dtype=np.int64)
+    for c in range(n_blocks):
+        k_block[c] = used[lows[c]]
+    k_max = k_block.max()
+    n_chunks = FIRST_COORDINATE_CHUNKS
+    c_found = np.zeros((n_chunks, n_radii), dtype=np.int64)
+    c_mean = np.zeros((n_chunks, n_radii))
+    c_square = np.zeros((n_chunks, n_radii))
+    n_buckets = cuts.size - 1
+    for ch in prange(n_chunks):
+        hist = np.zeros(n_radii + 1, dtype=np.int64)
+        window = np.zeros(n_radii + 1, dtype=np.int64)
+        for a in range(ch, k_max, n_chunks):
+            i = refs[a]
+            partners1 = n_vectors - (min(i, theiler) + min(n_vectors - 1 - i, theiler) + 1)
+            if partners1 <= 0:
+                continue
+            x0 = x[i]
+            # the blocks served, and the largest top radius of those whose run is short
+            # (the bucket table bounds a run's length without a search)
+            last = -1
+            r_scan = 0.0
+            scanning = True
+            for c in range(n_blocks):
+                if k_block[c] <= a:
+                    continue
+                last = c
+                if scanning:
+                    r = radii[highs[c] - 1]
+                    ua = max(
+                        min(int((x0 - r - rules.cut_lo) * rules.cut_inv_width), n_buckets - 1), 0
+                    )
+                    ub = max(
+                        min(int((x0 + r - rules.cut_lo) * rules.cut_inv_width), n_buckets - 1), 0
+                    )
+                    if cuts[ub + 1] - cuts[ua] <= SCAN_PER_RADIUS * (highs[c] - lows[c]):
+                        r_scan = r
+                    else:
+                        scanning = False
+            if last < 0:
+                continue
+            r_top = radii[highs[last] - 1]
+            for k in range(n_radii + 1):
+                hist[k] = 0
+                window[k] = 0
+            # the Theiler window, binned once for every radius
+            for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
+                d = abs(x[j] - x0)
+                if d < r_top:
+                    window[_bin(d, radii, table, base, shift)] -= 1
+            if r_scan > 0.0:
+                sa, sb = _sorted_run(index, n_vectors, x0, r_scan)
+                for s in range(sa, sb):
+                    hist[_bin(abs(sorted_first[s] - x0), radii, table, base, shift)] += 1
+            inv = 1.0 / partners1
+            acc_scan = 0
+            acc_window = 0
+            for k in range(radii.size):
+                acc_scan += hist[k]
+                acc_window += window[k]
+                hist[k] = acc_scan + acc_window  # counts at radius k, if scanned
+                window[k] = acc_window
+            for c in range(last + 1):
+                if k_block[c] <= a:
+                    continue
+                scanned = radii[highs[c] - 1] <= r_scan
+                for k in range(lows[c], highs[c]):
+                    if scanned:
+                        n1 = hist[k]
+                    else:
+                        ra, rb_ = _sorted_run(index, n_vectors, x0, radii[k])
+                        n1 = rb_ - ra + window[k]
+                    c_found[ch, k] += n1
+                    f = n1 * inv
+                    c_mean[ch, k] += f
+                    c_square[ch, k] += f * f
+    for k in range(n_radii):
+        total = 0
+        sum_f = 0.0
+        sum_f2 = 0.0
+        for ch in range(n_chunks):
+            total += c_found[ch, k]
+            sum_f += c_mean[ch, k]
+            sum_f2 += c_square[ch, k]
+        found[0, k] = total
+        mean[0, k] = sum_f
+        square[0, k] = sum_f2
 
 
 # ---------------------------------------------------------------------------------------
@@ -1457,6 +1570,8 @@ def fixed_mass_correlation_sum(
         np.zeros(radii.size, dtype=np.int64),
     )  # fmt: skip
     _fixed_mass(data, rules, sums)
+    if max_m > 1:
+        _first_coordinate_sums(data, rules, used, found, mean, square)
     # m = 1 is compared with every vector, m >= 2 with the block's partner subset
     tested = np.vstack([sums.tested[0], np.repeat(sums.tested[1:], max_m - 1, axis=0)])
     k_refs = used.astype(np.float64)
