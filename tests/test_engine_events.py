@@ -63,6 +63,7 @@ coefficient = st.floats(-10.0, 10.0, allow_nan=False, allow_subnormal=False)
 @settings(max_examples=150, deadline=None)
 @given(st.tuples(coefficient, coefficient, coefficient, coefficient, coefficient))
 @example((6.081934143354838e-147, -7.9068347142932e-07, 0.0, 0.0, 1.0))  # dip < grid spacing
+@example((0.0, 0.0, 0.0, 0.0, 1.2922466019705196e-274))  # squares below the smallest double
 def test_first_crossing_agrees_with_brute_force(q):
     """The exact analysis finds the first sign change from > 0 to <= 0 that a grid of
     2e5 points finds (to the grid spacing), and none where the grid has none, also when

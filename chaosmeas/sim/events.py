@@ -326,6 +326,13 @@ def slip_event(q, armed, touch_tol, event_tol_theta):
     break_1 = 1.0
     break_2 = 1.0
     qa, qb, qc = 12.0 * a4, 6.0 * a3, 2.0 * a2
+    # scaled by a power of two (exact, the roots unchanged) to the order of 1: the squares
+    # of the discriminant underflowed below ~1e-154 (q = (0, 0, 0, 0, 1.3e-274), the
+    # critical points of theta^2 (1 - theta)^2 q4 lost, so its touch at theta = 1 too)
+    size = max(abs(qa), abs(qb), abs(qc))
+    if size > 0.0:
+        unit = math.ldexp(1.0, -math.frexp(size)[1])
+        qa, qb, qc = qa * unit, qb * unit, qc * unit
     if qa != 0.0:
         disc = qb * qb - 4.0 * qa * qc
         if disc > 0.0:
