@@ -423,6 +423,17 @@ def _sorted_cuts(sorted_first: np.ndarray) -> tuple[np.ndarray, float, float]:
 
 
 @njit(cache=True, inline="always")
+def _bucket(v, lo, inv_width, n_buckets):
+    """The bucket of :func:`_sorted_cuts` that v falls in (clamped to 0 .. n_buckets - 1)."""
+    u = (v - lo) * inv_width
+    if u >= n_buckets - 1:
+        return n_buckets - 1
+    if u >= 1.0:
+        return int(u)
+    return 0
+
+
+@njit(cache=True, inline="always")
 def _search(sorted_first, cuts, lo, inv_width, v, right):
     """np.searchsorted(sorted_first, v, side="right" if right else "left"), searched in
     the buckets around v (:func:`_sorted_cuts`) instead of the whole array: a binary search
@@ -430,12 +441,7 @@ def _search(sorted_first, cuts, lo, inv_width, v, right):
     v: a position at the edge of the buckets searched is checked, and the whole array
     searched when it may lie beyond them."""
     n_buckets = cuts.size - 1
-    u = (v - lo) * inv_width
-    k = 0
-    if u >= n_buckets - 1:
-        k = n_buckets - 1
-    elif u >= 1.0:
-        k = int(u)
+    k = _bucket(v, lo, inv_width, n_buckets)
     a0 = cuts[max(k - 1, 0)]
     b0 = cuts[min(k + 2, n_buckets)]
     n = sorted_first.size
@@ -572,6 +578,13 @@ def _box_walk(x, delay, max_m, i, theiler, euclidean, bins, r_top, lo, eps, bs, 
     return visited
 
 
+@njit(cache=True, inline="always")
+def _near_box(v, lo, eps, ib, c):
+    """Whether value v's box index (side ``eps``, modulo ib + 1, as :func:`_box_grid` deals
+    them) is one of c - 1, c, c + 1."""
+    return ((int((v - lo) / eps) & ib) - (c - 1)) & ib <= 2
+
+
 @njit(cache=True)
 def _scan_walk(x, delay, max_m, vectors, n_vectors, i, theiler, euclidean, bins, r_top, lo, eps,
                bs, local):  # fmt: skip
@@ -590,9 +603,7 @@ def _scan_walk(x, delay, max_m, vectors, n_vectors, i, theiler, euclidean, bins,
     visited = 0
     for s in range(n):
         j = s if whole else vectors[s]
-        if ((int((x[j] - lo) / eps) & ib) - (cx - 1)) & ib > 2:
-            continue
-        if ((int((x[j + delay] - lo) / eps) & ib) - (cy - 1)) & ib > 2:
+        if not (_near_box(x[j], lo, eps, ib, cx) and _near_box(x[j + delay], lo, eps, ib, cy)):
             continue
         visited += 1
         g0 = abs(x[j] - x0)
@@ -720,10 +731,8 @@ def _dense_walk(x, Y, delay, max_m, i, theiler, euclidean, bins, block, lo, eps,
     for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
         if limit < n_vectors and rank[j] >= limit:
             continue  # not a partner
-        if ((int((x[j] - lo) / eps) & ib) - (cx - 1)) & ib > 2:
+        if not (_near_box(x[j], lo, eps, ib, cx) and _near_box(x[j + delay], lo, eps, ib, cy)):
             continue  # not in the boxes visited
-        if ((int((x[j + delay] - lo) / eps) & ib) - (cy - 1)) & ib > 2:
-            continue
         g0 = abs(x[j] - y[0])
         g1 = abs(x[j + delay] - y[1])
         if g0 < r_top and g1 < r_top:
@@ -960,7 +969,8 @@ def _first_coordinate_sums(data, rules, used, found, mean, square):
     (``used``: their reference points): reference point refs[a] serves every block that
     used more than a of them, and where those blocks' runs of the sorted first coordinate
     are short, one scan of the longest (binned over all radii, as the pair walk bins)
-    gives the counts of all of them; the other blocks get two binary searches per radius.
+    gives the counts of all of them; the other blocks count theirs as inside a block
+    (:func:`_first_coordinate_counts`).
     Inside a block each reference point scanned its run at the block's largest radius: the
     runs of the small-radius blocks, nested, were scanned once per block. The m = 1
     counts do not steer the blocks' stops (the top dimension's do), so they can wait.
@@ -983,69 +993,56 @@ def _first_coordinate_sums(data, rules, used, found, mean, square):
     c_mean = np.zeros((n_chunks, n_radii))
     c_square = np.zeros((n_chunks, n_radii))
     n_buckets = cuts.size - 1
+    widest = 0
+    for c in range(n_blocks):
+        widest = max(widest, highs[c] - lows[c])
     for ch in prange(n_chunks):
         hist = np.zeros(n_radii + 1, dtype=np.int64)
-        window = np.zeros(n_radii + 1, dtype=np.int64)
+        hist1 = np.zeros(widest + 1, dtype=np.int64)
+        counts1 = np.zeros(widest, dtype=np.int64)
         for a in range(ch, k_max, n_chunks):
             i = refs[a]
             partners1 = n_vectors - (min(i, theiler) + min(n_vectors - 1 - i, theiler) + 1)
             if partners1 <= 0:
                 continue
             x0 = x[i]
-            # the blocks served, and the largest top radius of those whose run is short
-            # (the bucket table bounds a run's length without a search)
-            last = -1
-            r_scan = 0.0
-            scanning = True
+            # the radii below scan_hi: those of the blocks served whose run is short (the
+            # bucket table bounds a run's length without a search), counted by one scan
+            scan_hi = 0
             for c in range(n_blocks):
                 if k_block[c] <= a:
                     continue
-                last = c
-                if scanning:
-                    r = radii[highs[c] - 1]
-                    ua = max(
-                        min(int((x0 - r - rules.cut_lo) * rules.cut_inv_width), n_buckets - 1), 0
-                    )
-                    ub = max(
-                        min(int((x0 + r - rules.cut_lo) * rules.cut_inv_width), n_buckets - 1), 0
-                    )
-                    if cuts[ub + 1] - cuts[ua] <= SCAN_PER_RADIUS * (highs[c] - lows[c]):
-                        r_scan = r
-                    else:
-                        scanning = False
-            if last < 0:
-                continue
-            r_top = radii[highs[last] - 1]
-            for k in range(n_radii + 1):
-                hist[k] = 0
-                window[k] = 0
-            # the Theiler window, binned once for every radius
-            for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
-                d = abs(x[j] - x0)
-                if d < r_top:
-                    window[_bin(d, radii, table, base, shift)] -= 1
-            if r_scan > 0.0:
+                r = radii[highs[c] - 1]
+                ua = _bucket(x0 - r, rules.cut_lo, rules.cut_inv_width, n_buckets)
+                ub = _bucket(x0 + r, rules.cut_lo, rules.cut_inv_width, n_buckets)
+                if cuts[ub + 1] - cuts[ua] > SCAN_PER_RADIUS * (highs[c] - lows[c]):
+                    break
+                scan_hi = highs[c]
+            if scan_hi > 0:
+                r_scan = radii[scan_hi - 1]
+                for k in range(scan_hi):
+                    hist[k] = 0
+                # the run closer than r_scan, less the Theiler window, binned over all radii
+                for j in range(max(0, i - theiler), min(n_vectors, i + theiler + 1)):
+                    d = abs(x[j] - x0)
+                    if d < r_scan:
+                        hist[_bin(d, radii, table, base, shift)] -= 1
                 sa, sb = _sorted_run(index, n_vectors, x0, r_scan)
                 for s in range(sa, sb):
                     hist[_bin(abs(sorted_first[s] - x0), radii, table, base, shift)] += 1
+                for k in range(1, scan_hi):
+                    hist[k] += hist[k - 1]  # counts at radius k
             inv = 1.0 / partners1
-            acc_scan = 0
-            acc_window = 0
-            for k in range(radii.size):
-                acc_scan += hist[k]
-                acc_window += window[k]
-                hist[k] = acc_scan + acc_window  # counts at radius k, if scanned
-                window[k] = acc_window
-            for c in range(last + 1):
+            for c in range(n_blocks):
                 if k_block[c] <= a:
                     continue
-                scanned = radii[highs[c] - 1] <= r_scan
-                for k in range(lows[c], highs[c]):
-                    if scanned:
-                        n1 = hist[k]
-                    else:
-                        ra, rb_ = _sorted_run(index, n_vectors, x0, radii[k])
-                        n1 = rb_ - ra + window[k]
+                e0, e1 = lows[c], highs[c]
+                if e1 > scan_hi:
+                    bins = (radii, table, base, shift, e0)
+                    _first_coordinate_counts(x, index, n_vectors, i, theiler, radii[e0:e1],
+                                             bins, hist1, counts1)  # fmt: skip
+                for k in range(e0, e1):
+                    n1 = hist[k] if e1 <= scan_hi else counts1[k - e0]
                     c_found[ch, k] += n1
                     f = n1 * inv
                     c_mean[ch, k] += f
