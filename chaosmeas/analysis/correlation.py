@@ -140,8 +140,8 @@ STRATIFIED_REFERENCES = 1 << 16
 # error against all pairs 0.0031 / 0.0082 and 0.0063 / 0.017; these 214 / 233 ms, 0.0030 /
 # 0.0072 and 0.0060 / 0.017. Wider from the 17th radius on (8, 8, 16) loses Lorenz accuracy
 # (0.0080 / 0.026), 16 throughout the 1 % noise level of a Lorenz record
-# (docs/accuracy_vs_time.md). With the dense walk and the cheaper probe, 120 seeds: 123 / 126
-# ms, 0.0032 / 0.0078 and 0.0080 / 0.038 (the 40 seeds had not seen Lorenz's tail)
+# (docs/accuracy_vs_time.md). With the dense walk, the cheaper probe and the m = 1 pass, 120
+# seeds: 114 / 130 ms, 0.0032 / 0.0078 and 0.0080 / 0.038 (40 seeds had not seen Lorenz's tail)
 DEFAULT_BLOCKS = (8, 8, 8, 8, 16)
 
 # a block whose probe's reference points visited at least DENSE_VISITS vectors each (scaled
